@@ -163,6 +163,9 @@ class Structure:
         internal force over the straight path u_n -> u (du . f_mean = stored + dissipated
         increment) and a ``tangent`` such that d f_mean / du = tangent / 2 in the solver's sense;
         needed only by :func:`energy_consistent`.
+    step_mean(u_n, v_n, f_n, f_next, state, dt, theta, rtol, etol, max_iter, norm_f_int_n, M_norm)
+        -> (u, v, a, f_mean, trial_state, iterations) or None: optional, the whole Newton loop of
+        one energy-consistent step (the equations of ``Newmark._try_step_mean``) in compiled code.
 
     Example: a linear spring ``internal = lambda u, s: (K @ u, K, s)``.
     """
@@ -174,6 +177,7 @@ class Structure:
     solver: Callable = _default_solver
     mass_solve: Callable | None = None
     internal_mean: Callable | None = None
+    step_mean: Callable | None = None
 
 
 # --------------------------------------------------------------------------------------------
@@ -317,6 +321,10 @@ class Newmark:
         M, C = self.s.M, self.s.C
         u_n, v_n = self.u, self.v
         f_next = self._force(self.t + dt)
+        if self.s.step_mean is not None:
+            out = self.s.step_mean(u_n, v_n, self.f_ext, f_next, self.state, dt, self.scheme.theta, self.rtol,
+                                   self.etol, self.max_iter, _norm(self.f_int), self._M_norm)
+            return None if out is None else (*out[:4], f_next, *out[4:])
         f_mean = 0.5 * (self.f_ext + f_next)
         th = self.scheme.theta
         # u_{n+1} - u_n = dt ((1/2 - theta) v_n + (1/2 + theta) v_{n+1})

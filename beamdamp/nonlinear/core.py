@@ -9,7 +9,7 @@ committed state).  Energies (J): stored = 1/2 u K_faces u + sum_q w_core psi_q (
 energy), dissipated = sum_q w_core D_q (its accumulated dissipation density).
 
 The Newton matrix c_m M + c_c C + c_k K_t is symmetric positive definite (the Dahl tangent is >= 0
-and the mass is definite), so each Newton step is one banded Cholesky solve (LAPACK dpbtrf/dpbtrs)
+and the mass is definite), so each Newton step is one banded Cholesky solve (``kernels``)
 in a reverse Cuthill-McKee ordering; the band is assembled in one Numba pass whose core part is the
 product ``P @ G_t`` with P (quadrature weights included) precomputed, so no sparse matrix is built
 per iteration.
@@ -26,11 +26,12 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
-from scipy.linalg.lapack import dpbtrf, dpbtrs
 from scipy.sparse.csgraph import reverse_cuthill_mckee
 
 from beamdamp.newmark import Structure
-from beamdamp.nonlinear.kernels import assemble_band, csr_matvec, mean_stress
+from beamdamp.nonlinear import kernels
+from beamdamp.nonlinear.kernels import assemble_band, band_cholesky, band_solve, csr_matvec, mean_stress
+from constitutive.laws import DahlLaw, LawState, LinearElastic, PressureDahlLaw
 
 
 class FastCSR:
@@ -134,19 +135,16 @@ class CoreBeam:
         return out.reshape(self.band_M.shape)
 
     def solver(self, M, C, tangent_q, c_m: float, c_c: float, c_k: float):
-        """``newmark.Structure.solver``: banded Cholesky of the Newton matrix; returns solve(rhs).
-
-        LAPACK's dpbtrf once (the band is already in its layout: ``abt.T`` is the Fortran-ordered
-        upper band ab[u + i - j, j] = A[i, j]), dpbtrs for each right-hand side.
-        """
-        factor, info = dpbtrf(self.band(tangent_q, c_m, c_c, c_k).T, lower=0, overwrite_ab=1)
-        if info:
-            raise np.linalg.LinAlgError(f"Newton matrix not positive definite (LAPACK dpbtrf info {info})")
+        """``newmark.Structure.solver``: banded Cholesky of the Newton matrix; returns solve(rhs)."""
+        ab = self.band(tangent_q, c_m, c_c, c_k)
+        if band_cholesky(ab):
+            raise np.linalg.LinAlgError("Newton matrix not positive definite (banded Cholesky)")
         perm, iperm = self.perm, self.iperm
 
         def solve(rhs):
-            x, _ = dpbtrs(factor, rhs[perm], lower=0, overwrite_b=1)
-            return x.ravel()[iperm]
+            x = np.ascontiguousarray(rhs, dtype=float)[perm]
+            band_solve(ab, x)
+            return x[iperm]
 
         return solve
 
@@ -227,8 +225,60 @@ class CoreBeam:
             psi, Kfu = self.law.free_energy(state), self.Kf @ u
         return 0.5 * float(u @ Kfu) + float(self.w @ psi), float(self.w @ state.dissipated)
 
+    # ------------------------------------------------------------------ compiled step
+    def _compiled_law(self):
+        """(family, parameter vector) of ``kernels.energy_consistent_step``, or None for other laws."""
+        law = self.law
+        if isinstance(law, DahlLaw):
+            return kernels.DAHL, np.array([law.G_E, law.G_NL, law.G_D, law.threshold, law.n_D])
+        if isinstance(law, PressureDahlLaw):
+            return kernels.PRESSURE_DAHL, np.array([law.G_E, law.G_NL, law.G_D, law.n_D, law.mu_D, law.P0,
+                                                    law.R, law.max_threshold_change, law.max_substeps])
+        if isinstance(law, LinearElastic):        # a Dahl element without threshold carries nothing
+            return kernels.DAHL, np.array([law.G, 0.0, 1.0, 0.0, 1.0])
+        return None
+
+    def step_mean(self, u_n, v_n, f_ext, f_next, state, dt, theta, rtol, etol, max_iter, f_int_norm, M_norm):
+        """``newmark.Structure.step_mean``: one energy-consistent step, Newton loop compiled.
+
+        Same equations as Newmark's Python loop around ``internal_mean`` and ``solver``; returns
+        (u, v, a, f_mean_internal, trial_state, iterations) or None when Newton fails (the caller
+        halves the step).
+        """
+        n, nq = self._n, self.w.size
+        u, v, a, f, Kfu = (np.empty(n) for _ in range(5))
+        g1, tau_D1, d_diss, psi1 = (np.empty(nq) for _ in range(4))
+        g0 = np.ascontiguousarray(state.gamma, dtype=float).ravel()
+        it = kernels.energy_consistent_step(
+            *self._step_ops, *self._law_args, u_n, v_n, self._Kfu_of(u_n), 0.5 * (f_ext + f_next), g0,
+            np.ascontiguousarray(state.tau_D, dtype=float).ravel(), float(f_int_norm),
+            float(dt), float(theta), float(rtol), float(etol), int(max_iter), float(M_norm),
+            u, v, a, f, g1, tau_D1, d_diss, psi1, Kfu, *self._newton_memory)
+        if it == -2:
+            raise np.linalg.LinAlgError("Newton matrix not positive definite (banded Cholesky)")
+        if it < 0:
+            return None
+        shape = np.shape(state.gamma)
+        trial = LawState(g1.reshape(shape), tau_D1.reshape(shape), state.dissipated + d_diss.reshape(shape))
+        self._last = (trial, psi1.reshape(shape), u, Kfu)
+        return u, v, a, f, trial, int(it)
+
     def structure(self) -> Structure:
-        """This beam as a ``newmark.Structure`` (with the banded solver)."""
+        """This beam as a ``newmark.Structure`` (banded solver; compiled energy-consistent step
+        for the Dahl-family and linear laws)."""
+        law = self._compiled_law()
+        step_mean = None
+        if law is not None:
+            csr = lambda A: (A.indptr, A.indices, A.data)
+            none = (np.zeros(0, np.int32), np.zeros(0, np.int32), np.zeros(0))
+            self._step_ops = (*csr(self.M.sparse), *csr(self._KfB.sparse), *csr(self.Bt.sparse),
+                              *(csr(self.C.sparse) if self.C is not None else none),
+                              *self._flat, self.P.indptr, self.P.indices, self.P.data, self.perm,
+                              np.ascontiguousarray(self.w.ravel()))
+            self._law_args = law
+            # the kernel's work arrays: factor, constant band part and the c_m it was built for
+            self._newton_memory = (np.empty((self._n, self.bw + 1)), np.empty(self._flat[0].size), np.zeros(1))
+            step_mean = self.step_mean
         return Structure(M=self.M, C=self.C, internal=self.internal, energy=self.energy,
                          solver=self.solver, mass_solve=self.mass_solve,
-                         internal_mean=self.internal_mean)
+                         internal_mean=self.internal_mean, step_mean=step_mean)

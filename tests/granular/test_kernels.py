@@ -7,6 +7,7 @@ import scipy.sparse.linalg as spla
 
 from beamdamp.nonlinear.core import CoreBeam
 from constitutive import DahlLaw
+from constitutive.laws import LinearElastic, PressureDahlLaw
 
 from .conftest import cantilever
 
@@ -52,3 +53,105 @@ def test_not_positive_definite_is_reported(core):
     # a negative "mass" coefficient makes the Newton matrix indefinite: a clear error, no NaN
     with pytest.raises(np.linalg.LinAlgError, match="not positive definite"):
         core.solver(None, None, np.zeros(core.w.size), -1e12, 0.0, 0.5)
+
+
+# ---------------------------------------------------------------------------------------------
+# the compiled band Cholesky against LAPACK (scipy), and the compiled Newton step against the
+# Python Newton loop of newmark (the generic path, CoreBeam.internal_mean + CoreBeam.solver)
+
+def spd_band(n, u, rng):
+    """A random SPD band matrix (diagonally dominant) and its transposed upper band storage."""
+    A = np.zeros((n, n))
+    for k in range(1, u + 1):
+        d = rng.normal(size=n - k)
+        A += np.diag(d, k) + np.diag(d, -k)
+    A += np.diag(np.abs(A).sum(axis=1) + rng.uniform(0.1, 1.0, n))
+    abt = np.zeros((n, u + 1))
+    for j in range(n):
+        for i in range(max(0, j - u), j + 1):
+            abt[j, u + i - j] = A[i, j]
+    return A, abt
+
+
+@pytest.mark.parametrize("n, u", [(1, 0), (7, 0), (12, 1), (40, 9), (9, 8)])
+def test_band_cholesky_matches_lapack(n, u):
+    from scipy.linalg import cholesky_banded, solveh_banded
+
+    from beamdamp.nonlinear.kernels import band_cholesky, band_solve
+
+    rng = np.random.default_rng(n + 10 * u)
+    A, abt = spd_band(n, u, rng)
+    b = rng.normal(size=n)
+    x_ref = solveh_banded(abt.T.copy(), b)              # LAPACK's upper band layout is abt.T
+    U_ref = cholesky_banded(abt.T.copy())
+    assert band_cholesky(abt) == 0
+    assert np.max(np.abs(abt.T - U_ref)) <= 1e-13 * np.max(np.abs(U_ref))
+    x = b.copy()
+    band_solve(abt, x)
+    assert np.max(np.abs(x - x_ref)) <= 1e-12 * np.max(np.abs(x_ref))
+
+
+def test_band_cholesky_reports_the_first_bad_pivot():
+    from beamdamp.nonlinear.kernels import band_cholesky
+
+    A, abt = spd_band(10, 2, np.random.default_rng(3))
+    abt[6, 2] = -abt[6, 2]                               # A[6, 6] < 0: pivot 6 fails
+    assert band_cholesky(abt) == 7
+    abt[:] = np.nan
+    assert band_cholesky(abt) == 1
+
+
+def free_decay(structure, core, n_steps=150, **newton):
+    from beamdamp.newmark import energy_consistent, integrate
+    from beamdamp.nonlinear.transient import linear_shape
+
+    shape, f = linear_shape(core.beam, core.law, 1)
+    u0 = 3e-3 * shape / np.max(np.abs(shape))
+    tip = core.beam.deflection_operator([core.beam.reference_point])
+    return integrate(structure, u0, 0 * u0, dt=1.0 / (60 * f), n_steps=n_steps, state0=core.initial_state(),
+                     scheme=energy_consistent(0.01), observe=lambda nm: float((tip @ nm.u)[0]), **newton)
+
+
+@pytest.mark.parametrize("law, damped", [
+    (DahlLaw(G_E=2e6, G_D=8e6, mu_D=0.25, P=3e4), False),
+    (DahlLaw(G_E=2e6, G_D=8e6, mu_D=0.25, P=3e4, n_D=0.6, G_NL=5e9), True),
+    (PressureDahlLaw(G_E=2e6, G_D=8e6, mu_D=0.25, P0=3e4, R=1e10), False),
+    (LinearElastic(G=5e6), True),
+], ids=["dahl", "dahl-nD-GNL-viscous", "pressure-dahl", "linear-viscous"])
+def test_compiled_step_is_the_python_newton_loop(law, damped):
+    import dataclasses
+
+    beam = cantilever(n_elements=12)
+    core = CoreBeam(beam, law, C=(2e-2 * beam.M if damped else None))
+    fast = core.structure()
+    assert fast.step_mean is not None
+    slow = dataclasses.replace(fast, step_mean=None)     # Newmark's own loop around internal_mean
+    a, b = free_decay(fast, core), free_decay(slow, core)
+    w_a, w_b = np.array(a.observed), np.array(b.observed)
+    assert np.max(np.abs(w_a - w_b)) <= 1e-9 * np.max(np.abs(w_b))
+    e_a, e_b = a.energy, b.energy
+    for k in ("kinetic", "elastic", "dissipated", "viscous"):
+        assert abs(getattr(e_a, k) - getattr(e_b, k)) <= 1e-9 * e_b.work_in, k
+    assert e_a.balance_error <= 1e-10
+    assert abs(a.newton.mean() - b.newton.mean()) <= 0.02     # same iterations up to round-off ties
+    if not isinstance(law, LinearElastic):
+        assert e_b.dissipated > 0.05 * e_b.work_in                # the core does yield here
+
+
+def test_compiled_step_failures_are_reported_like_the_python_loop():
+    import dataclasses
+
+    from beamdamp.newmark import NewtonDivergence
+
+    beam = cantilever(n_elements=12)
+    core = CoreBeam(beam, DahlLaw(G_E=2e6, G_D=8e6, mu_D=0.25, P=3e4))
+    fast = core.structure()
+    for s in (fast, dataclasses.replace(fast, step_mean=None)):
+        with pytest.raises(NewtonDivergence, match="did not converge"):
+            free_decay(s, core, n_steps=5, max_iter=1, max_halvings=2)
+    # a strongly negative damping matrix makes the Newton matrix indefinite
+    bad = CoreBeam(beam, core.law, C=-1e6 * sp.identity(beam.n))
+    fast = bad.structure()
+    for s in (fast, dataclasses.replace(fast, step_mean=None)):
+        with pytest.raises(np.linalg.LinAlgError, match="not positive definite"):
+            free_decay(s, bad, n_steps=2)

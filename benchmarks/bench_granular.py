@@ -8,8 +8,9 @@ Measures, side by side in one run (ratios are what to compare on a loaded machin
 2. time step: transient loss factor versus steps per period (energy-consistent theta and HHT),
    and the second-order convergence of the scheme on a nearly linear core;
 3. element count: equivalent-linear loss factor and frequency versus the number of elements;
-4. speed: transient of a 100-element beam (ms per step including Newton, 1e4 steps) against the
-   same run with scipy's sparse LU as the Newton solver (baseline), with a cost breakdown;
+4. speed: transient of a 100-element beam (ms per step including Newton, 1e4 steps, the scene
+   defaults) with the compiled Newton step, against the Python Newton loop (same equations) and
+   scipy's sparse LU as the Newton solver (baselines), interleaved, with a cost breakdown;
    equivalent-linear curves of 30 amplitudes x 3 modes.
 
 Usage::
@@ -163,71 +164,144 @@ def element_study(amplitudes):
     return out
 
 
-def speed(n_steps):
-    """ms per step of a 100-element beam, banded Numba Newton versus scipy sparse LU (baseline)."""
+def _piece_timers():
+    """Numba loops that time one piece of the compiled Newton step m times (no dispatch in the timing)."""
+    from numba import njit
+
+    from beamdamp.nonlinear import kernels as K
+
+    @njit
+    def residual(KfB, Bt, M, u, KB, tau_w, f, Ma, family, lp, g0, tD0, m):
+        n, nq = u.size, tD0.size
+        for _ in range(m):
+            K.csr_matvec(KfB[0], KfB[1], KfB[2], u, KB)
+            for q in range(nq):
+                td, t, d = K._core_point(family, lp, g0[q], tD0[q], KB[n + q])
+                tau_w[q] = td + t + d
+            K.csr_matvec(Bt[0], Bt[1], Bt[2], tau_w, f)
+            K.csr_matvec(M[0], M[1], M[2], u, Ma)
+
+    @njit
+    def factor(base, P, tan2, ab0, ab, m):
+        flat = ab.reshape(-1)
+        for _ in range(m):
+            for k in range(base.size):
+                s = 0.0
+                for j in range(P[0][k], P[0][k + 1]):
+                    s += P[2][j] * tan2[P[1][j]]
+                flat[k] = base[k] + 0.5 * s
+            K.band_cholesky(ab)
+
+    @njit
+    def solve(ab, x, m):
+        for _ in range(m):
+            K.band_solve(ab, x)
+
+    return residual, factor, solve
+
+
+def _breakdown(core, u0, n_newton, total_ms):
+    """ms per step of each piece of the compiled step, times its count per step; the rest is Python."""
+    residual, factor, solve = _piece_timers()
+    csr = lambda A: (A.indptr, A.indices, A.data)
+    n, nq = core._n, core.w.size
+    family, lp = core._compiled_law()
+    g0 = core.B @ u0
+    args_r = (csr(core._KfB.sparse), csr(core.Bt.sparse), csr(core.M.sparse), u0, np.empty(n + nq), np.empty(nq),
+              np.empty(n), np.empty(n), family, lp, 0.9 * g0, np.zeros(nq))
+    base = core.band(np.zeros(nq), 4e9, 0.0, 0.5).ravel()
+    ab0 = core.band(np.full(nq, 1e6), 4e9, 0.0, 0.5)
+    args_f = (base, csr(core.P), np.full(nq, 1e6), ab0, ab0.copy())
+    args_s = (ab0.copy(), np.random.default_rng(0).normal(size=n))
+    from beamdamp.nonlinear.kernels import band_cholesky
+
+    band_cholesky(args_s[0])
+
+    def clock(fn, args, m=2000):
+        fn(*args, 2)
+        best = np.inf
+        for _ in range(3):
+            t = time.perf_counter()
+            fn(*args, m)
+            best = min(best, (time.perf_counter() - t) / m * 1e3)
+        return best
+
+    parts = {"residual: [K_f; B] u, law at the core points, B^T tau, M a": clock(residual, args_r) * (n_newton + 1),
+             "Newton matrix: band of the core part + banded Cholesky": clock(factor, args_f) * n_newton,
+             "banded solve": clock(solve, args_s) * n_newton}
+    parts["Python (Newmark step, energy accounts, kernel dispatch) and rest"] = max(total_ms - sum(parts.values()), 0.0)
+    return parts
+
+
+def speed(n_steps, rounds=3):
+    """ms per step of a 100-element beam: the product's compiled Newton step against the Python
+    Newton loop of beamdamp.newmark (same equations, the implementation before 2026-12-16) and a
+    scipy sparse-LU Newton solve (baseline), interleaved in rounds (this machine's speed drifts)."""
+    import dataclasses
+
     from beamdamp.newmark import Structure, energy_consistent, integrate, _default_solver
     from beamdamp.nonlinear.core import CoreBeam
     from beamdamp.nonlinear.equivalent_linear import amplitude_curves
-    from beamdamp.nonlinear.transient import linear_shape
+    from beamdamp.nonlinear.transient import linear_shape, simulate
 
     scene, beam, law = load_example(100)
     core = CoreBeam(beam, law)
     shape, f = linear_shape(beam, law, 1)
-    dt = 1.0 / (200 * f)
-    s = core.structure()
+    dt = 1.0 / (200 * f)                      # the scene default: 200 steps per period, theta 0.005, rtol 1e-7
     u0 = shape * 1e-3
-    integrate(s, u0, 0 * u0, dt=dt, n_steps=50, state0=core.initial_state(), record_fields=False,
-              scheme=energy_consistent(0.005))                           # compile / warm up
-    t0, c0 = time.perf_counter(), time.process_time()
-    r = integrate(s, u0, 0 * u0, dt=dt, n_steps=n_steps, state0=core.initial_state(), record_fields=False,
-                  scheme=energy_consistent(0.005))
-    fast, fast_cpu = time.perf_counter() - t0, time.process_time() - c0
-    # baseline: identical equations, Newton matrix assembled as scipy.sparse and factorised by splu
+    probes = beam.deflection_operator([beam.reference_point])
+    s = core.structure()
     Kf, B, w = beam.K_faces, beam.B_core, beam.w_core
 
     def sparse_solver(M, C, tangent, c_m, c_c, c_k):
         J = c_m * beam.M + c_k * (Kf + B.T @ (B.multiply((w * tangent)[:, None])))
         return _default_solver(J, None, 0 * J, 1.0, 0.0, 0.0)
 
-    s_base = Structure(M=beam.M, internal=core.internal, energy=core.energy, internal_mean=core.internal_mean,
-                       solver=sparse_solver)
-    n_base = max(n_steps // 10, 200)
-    t0, c0 = time.perf_counter(), time.process_time()
-    rb = integrate(s_base, u0, 0 * u0, dt=dt, n_steps=n_base, state0=core.initial_state(), record_fields=False,
-                   scheme=energy_consistent(0.005))
-    base, base_cpu = time.perf_counter() - t0, time.process_time() - c0
-    # cost breakdown: each piece timed alone, times its count per step
-    n_newton = float(r.newton.mean())
-    state = core.initial_state()
-    _, t_q, st = core.internal(u0, state)
-    rep = 2000
-
-    def clock(fn):
-        t = time.perf_counter()
-        for _ in range(rep):
-            fn()
-        return (time.perf_counter() - t) / rep * 1e3
-
-    g = core.B @ u0
-    parts = {
-        "law update (core points)": clock(lambda: law.update(st, g)) * (n_newton + 1),
-        "internal force products (B u, B^T tau, K_f u)": clock(lambda: (core.B @ u0, core.Bt @ g, core.Kf @ u0)) * (n_newton + 1),
-        "band assembly (P @ w G_t)": clock(lambda: core.band(t_q, 1.0, 0.0, 0.5)) * n_newton,
-        "banded Cholesky solve": clock(lambda: core.solver(None, None, t_q, 1e6, 0.0, 0.5)(u0)) * n_newton,
-        "mass products": clock(lambda: core.M @ u0) * (n_newton + 3),
+    variants = {
+        "compiled": (s, n_steps),
+        "python_newton_loop": (dataclasses.replace(s, step_mean=None), max(n_steps // 5, 400)),
+        "scipy_sparse_lu": (Structure(M=beam.M, internal=core.internal, energy=core.energy,
+                                      internal_mean=core.internal_mean, solver=sparse_solver), max(n_steps // 20, 200)),
     }
-    total = 1e3 * fast / n_steps
-    parts["Python overhead (rest)"] = max(total - sum(parts.values()), 0.0)
+
+    def run(structure, n, rtol=1e-7):
+        t0, c0 = time.perf_counter(), time.process_time()
+        r = integrate(structure, u0, 0 * u0, dt=dt, n_steps=n, state0=core.initial_state(), record_fields=False,
+                      scheme=energy_consistent(0.005), rtol=rtol)
+        return 1e3 * (time.perf_counter() - t0) / n, 1e3 * (time.process_time() - c0) / n, r
+
+    for st, _ in variants.values():
+        run(st, 20)                                                   # compile / warm up
+    ms = {k: [] for k in variants}
+    results = {}
+    for _ in range(rounds):
+        for name, (st, n) in variants.items():
+            wall, cpu, r = run(st, n)
+            ms[name].append(wall)
+            results[name] = r
+    r = results["compiled"]
+    n_newton = float(r.newton.mean())
+    best = {k: min(v) for k, v in ms.items()}
+    # the analysis as a user runs it (recording the tip, energies, Newton counts) and the tight tolerance
+    t0 = time.perf_counter()
+    simulate(core, u0, 0 * u0, None, dt, n_steps, theta=0.005, rtol=1e-7, probes=probes)
+    sim_ms = 1e3 * (time.perf_counter() - t0) / n_steps
+    tight_ms, _, tight = run(s, max(n_steps // 5, 400), rtol=1e-9)
     # equivalent-linear curves, 30 amplitudes x 3 modes, same beam
     t0 = time.perf_counter()
     amplitude_curves(core, np.geomspace(1e-6, 5e-3, 30), modes=[1, 2, 3])
     el = time.perf_counter() - t0
     return {"elements": beam.n_elements, "dofs": beam.n, "core_points": int(core.w.size), "bandwidth": core.bw,
-            "steps": n_steps, "ms_per_step": total, "s_total": fast, "newton_mean": n_newton,
-            "cpu_ms_per_step": 1e3 * fast_cpu / n_steps, "baseline_cpu_ms_per_step": 1e3 * base_cpu / n_base,
-            "baseline_ms_per_step": 1e3 * base / n_base, "speedup_vs_sparse_lu": (1e3 * base / n_base) / total,
-            "breakdown_ms_per_step": parts, "equivalent_linear_30x3_s": el,
-            "balance_error": r.energy.balance_error}
+            "steps": n_steps, "rtol": 1e-7, "rounds": rounds,
+            "ms_per_step": best["compiled"], "ms_per_step_all_rounds": ms,
+            "ms_per_step_min": best, "newton_mean": n_newton,
+            "speedup_vs_python_newton_loop": best["python_newton_loop"] / best["compiled"],
+            "speedup_vs_sparse_lu": best["scipy_sparse_lu"] / best["compiled"],
+            "simulate_ms_per_step": sim_ms,
+            "rtol_1e-9": {"ms_per_step": tight_ms, "newton_mean": float(tight.newton.mean())},
+            "s_for_1e4_steps": 10.0 * best["compiled"],
+            "breakdown_ms_per_step": _breakdown(core, u0, n_newton, best["compiled"]),
+            "equivalent_linear_30x3_s": el, "balance_error": r.energy.balance_error}
 
 
 def plots(rows, steps, order, elements):
@@ -272,10 +346,15 @@ def plots(rows, steps, order, elements):
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--quick", action="store_true", help="smaller sizes (smoke run)")
+    parser.add_argument("--speed-only", action="store_true", help="only the speed part (prints it, writes nothing)")
     args = parser.parse_args(argv)
     from beamdamp.nonlinear.core import CoreBeam
 
     load = os.getloadavg()
+    if args.speed_only:
+        print(json.dumps({"speed": speed(2000 if args.quick else 10000), "load_average": [load, os.getloadavg()]},
+                         indent=1))
+        return 0
     scene, beam, law = load_example(20 if args.quick else 40)
     core = CoreBeam(beam, law)
     starts = (1e-5, 1e-4, 1e-3) if args.quick else (3e-6, 1e-5, 3e-5, 1e-4, 3e-4, 1e-3, 3e-3)

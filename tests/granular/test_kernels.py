@@ -133,8 +133,12 @@ def test_compiled_step_is_the_python_newton_loop(law, damped):
     for k in ("kinetic", "elastic", "dissipated", "viscous"):
         assert abs(getattr(e_a, k) - getattr(e_b, k)) <= 1e-9 * e_b.work_in, k
     assert e_a.balance_error <= 1e-10
-    assert abs(a.newton.mean() - b.newton.mean()) <= 0.02     # same iterations up to round-off ties
-    if not isinstance(law, LinearElastic):
+    if isinstance(law, LinearElastic):
+        # one correction solves a linear step; a second happens only where the residual after it
+        # lands on the round-off floor, a tie that the two codes' last bits decide differently
+        assert a.newton.max() <= 2 and b.newton.max() <= 2 and a.newton.mean() < 1.1
+    else:
+        assert np.array_equal(a.newton, b.newton)                 # the same Newton iterations
         assert e_b.dissipated > 0.05 * e_b.work_in                # the core does yield here
 
 

@@ -16,7 +16,12 @@ with beta = (1 - alpha)^2 / 4, gamma = 1/2 - alpha.  alpha = 0 is the average-ac
 (trapezoidal) rule: second order, unconditionally stable, no numerical dissipation.  Each step is
 solved by Newton's method with the consistent tangent
 ``J = M/(beta dt^2) + (1+alpha) gamma/(beta dt) C + (1+alpha) K_t``; the step is accepted when the
-residual and the energy norm |du . r| have both dropped below their tolerances.
+residual and the energy norm |du . r| have both dropped below their tolerances.  The Newton
+matrix is factorised at the first iteration of a step and again only when a correction reduced the
+residual by less than ``reuse_rate`` (default 0.03); in between, corrections reuse the last
+factorisation (a chord step).  Measured on the 100-element granular cantilever: 1.0-1.5 instead of
+2.1-2.5 factorisations per step for +0.1-0.5 iterations, 10-20 % less time
+(docs/granular-core.md); ``reuse_rate = 0`` is full Newton.
 
 The internal force is history dependent: ``internal(u, state)`` must evaluate the force at ``u``
 starting from the *committed* state of the previous step (a path-independent trial), so Newton
@@ -163,7 +168,7 @@ class Structure:
         internal force over the straight path u_n -> u (du . f_mean = stored + dissipated
         increment) and a ``tangent`` such that d f_mean / du = tangent / 2 in the solver's sense;
         needed only by :func:`energy_consistent`.
-    step_mean(u_n, v_n, f_n, f_next, state, dt, theta, rtol, etol, max_iter, norm_f_int_n, M_norm)
+    step_mean(u_n, v_n, f_n, f_next, state, dt, theta, rtol, etol, max_iter, reuse_rate, norm_f_int_n, M_norm)
         -> (u, v, a, f_mean, trial_state, iterations) or None: optional, the whole Newton loop of
         one energy-consistent step (the equations of ``Newmark._try_step_mean``) in compiled code.
 
@@ -265,7 +270,7 @@ class Newmark:
     def __init__(self, structure: Structure, u0, v0, state0=None, force: Callable | None = None,
                  scheme: Scheme | None = None, rtol: float = 1e-9, etol: float = 1e-14,
                  max_iter: int = 25, max_halvings: int = 8, error_tol: float | None = None,
-                 t0: float = 0.0):
+                 t0: float = 0.0, reuse_rate: float = 0.03):
         self.s = structure
         self.scheme = scheme or average_acceleration()
         self.force = force
@@ -274,6 +279,10 @@ class Newmark:
         self.error_tol = error_tol
         if self.rtol <= 0.0:
             raise ValueError(f"rtol = {rtol!r} must be > 0 (relative Newton residual tolerance)")
+        self.reuse_rate = float(reuse_rate)
+        if not 0.0 <= self.reuse_rate < 1.0:
+            raise ValueError(f"reuse_rate = {reuse_rate!r} must be in [0, 1) (residual reduction below "
+                             "which the Newton matrix is refactorised; 0: full Newton)")
         self.t = float(t0)
         self.u = np.array(u0, dtype=float).ravel()
         self.v = np.array(v0, dtype=float).ravel()
@@ -323,7 +332,7 @@ class Newmark:
         f_next = self._force(self.t + dt)
         if self.s.step_mean is not None:
             out = self.s.step_mean(u_n, v_n, self.f_ext, f_next, self.state, dt, self.scheme.theta, self.rtol,
-                                   self.etol, self.max_iter, _norm(self.f_int), self._M_norm)
+                                   self.etol, self.max_iter, self.reuse_rate, _norm(self.f_int), self._M_norm)
             return None if out is None else (*out[:4], f_next, *out[4:])
         f_mean = 0.5 * (self.f_ext + f_next)
         th = self.scheme.theta
@@ -350,7 +359,10 @@ class Newmark:
                 return u, v, a, f_int, f_next, trial, it - 1
             if rnorm <= self.rtol * scale and (it == 1 or abs(du @ r) <= self.etol * energy0):
                 return u, v, a, f_int, f_next, trial, it - 1
-            du = self.s.solver(M, C, tangent, c_m, c_c, 0.5)(r)
+            if it == 1 or rnorm > self.reuse_rate * r_prev:
+                solve = self.s.solver(M, C, tangent, c_m, c_c, 0.5)
+            r_prev = rnorm
+            du = solve(r)
             if energy0 is None:
                 energy0 = abs(du @ r)
             step_u = step_u + du
@@ -397,7 +409,10 @@ class Newmark:
             # the energy test needs a correction; before the first one the residual alone decides
             if rnorm <= self.rtol * scale and (it == 1 or abs(du @ r) <= self.etol * energy0):
                 return u, v, a, f_int, f_next, trial, it - 1
-            du = self.s.solver(M, C, tangent, c_m, c_c, c_k)(r)
+            if it == 1 or rnorm > self.reuse_rate * r_prev:
+                solve = self.s.solver(M, C, tangent, c_m, c_c, c_k)
+            r_prev = rnorm
+            du = solve(r)
             if energy0 is None:
                 energy0 = abs(du @ r)
             step_u = step_u + du
@@ -460,7 +475,7 @@ def integrate(structure: Structure, u0, v0, dt: float, n_steps: int, state0=None
 
     ``observe(nm) -> anything`` is called at every recorded instant (e.g. a tip deflection);
     ``record_fields=False`` skips storing full u, v, a (long runs of large models).
-    Extra keywords go to :class:`Newmark` (rtol, etol, max_iter, max_halvings, error_tol).
+    Extra keywords go to :class:`Newmark` (rtol, etol, max_iter, max_halvings, error_tol, reuse_rate).
 
     Example: ``integrate(s, [1.0], [0.0], dt=0.01, n_steps=1000).energy.balance_error`` is ~1e-15
     for a linear spring.

@@ -200,7 +200,7 @@ def _piece_timers():
     return residual, factor, solve
 
 
-def _breakdown(core, u0, n_newton, total_ms):
+def _breakdown(core, u0, n_newton, n_factor, total_ms):
     """ms per step of each piece of the compiled step, times its count per step; the rest is Python."""
     residual, factor, solve = _piece_timers()
     csr = lambda A: (A.indptr, A.indices, A.data)
@@ -227,13 +227,13 @@ def _breakdown(core, u0, n_newton, total_ms):
         return best
 
     parts = {"residual: [K_f; B] u, law at the core points, B^T tau, M a": clock(residual, args_r) * (n_newton + 1),
-             "Newton matrix: band of the core part + banded Cholesky": clock(factor, args_f) * n_newton,
+             "Newton matrix: band of the core part + banded Cholesky": clock(factor, args_f) * n_factor,
              "banded solve": clock(solve, args_s) * n_newton}
     parts["Python (Newmark step, energy accounts, kernel dispatch) and rest"] = max(total_ms - sum(parts.values()), 0.0)
     return parts
 
 
-def speed(n_steps, rounds=3):
+def speed(n_steps, rounds=5):
     """ms per step of a 100-element beam: the product's compiled Newton step against the Python
     Newton loop of beamdamp.newmark (same equations, the implementation before 2026-12-16) and a
     scipy sparse-LU Newton solve (baseline), interleaved in rounds (this machine's speed drifts)."""
@@ -259,28 +259,32 @@ def speed(n_steps, rounds=3):
 
     variants = {
         "compiled": (s, n_steps),
+        "compiled_full_newton": (s, n_steps // 2, {"reuse_rate": 0.0}),
         "python_newton_loop": (dataclasses.replace(s, step_mean=None), max(n_steps // 5, 400)),
         "scipy_sparse_lu": (Structure(M=beam.M, internal=core.internal, energy=core.energy,
                                       internal_mean=core.internal_mean, solver=sparse_solver), max(n_steps // 20, 200)),
     }
 
-    def run(structure, n, rtol=1e-7):
+    def run(structure, n, rtol=1e-7, **newton):
         t0, c0 = time.perf_counter(), time.process_time()
         r = integrate(structure, u0, 0 * u0, dt=dt, n_steps=n, state0=core.initial_state(), record_fields=False,
-                      scheme=energy_consistent(0.005), rtol=rtol)
+                      scheme=energy_consistent(0.005), rtol=rtol, **newton)
         return 1e3 * (time.perf_counter() - t0) / n, 1e3 * (time.process_time() - c0) / n, r
 
-    for st, _ in variants.values():
-        run(st, 20)                                                   # compile / warm up
+    for st, _, *kw in variants.values():
+        run(st, 20, **(kw[0] if kw else {}))                          # compile / warm up
     ms = {k: [] for k in variants}
     results = {}
     for _ in range(rounds):
-        for name, (st, n) in variants.items():
-            wall, cpu, r = run(st, n)
+        for name, (st, n, *kw) in variants.items():
+            wall, cpu, r = run(st, n, **(kw[0] if kw else {}))
             ms[name].append(wall)
             results[name] = r
     r = results["compiled"]
     n_newton = float(r.newton.mean())
+    s = core.structure()                              # fresh counter: one more run to count factorisations
+    run(s, n_steps // 5)
+    n_factor = core.factorisations / (n_steps // 5)
     best = {k: min(v) for k, v in ms.items()}
     # the analysis as a user runs it (recording the tip, energies, Newton counts) and the tight tolerance
     t0 = time.perf_counter()
@@ -295,12 +299,15 @@ def speed(n_steps, rounds=3):
             "steps": n_steps, "rtol": 1e-7, "rounds": rounds,
             "ms_per_step": best["compiled"], "ms_per_step_all_rounds": ms,
             "ms_per_step_min": best, "newton_mean": n_newton,
+            "newton_mean_full_newton": float(results["compiled_full_newton"].newton.mean()),
+            "speedup_vs_full_newton": best["compiled_full_newton"] / best["compiled"],
             "speedup_vs_python_newton_loop": best["python_newton_loop"] / best["compiled"],
             "speedup_vs_sparse_lu": best["scipy_sparse_lu"] / best["compiled"],
             "simulate_ms_per_step": sim_ms,
             "rtol_1e-9": {"ms_per_step": tight_ms, "newton_mean": float(tight.newton.mean())},
             "s_for_1e4_steps": 10.0 * best["compiled"],
-            "breakdown_ms_per_step": _breakdown(core, u0, n_newton, best["compiled"]),
+            "factorisations_per_step": n_factor,
+            "breakdown_ms_per_step": _breakdown(core, u0, n_newton, n_factor, best["compiled"]),
             "equivalent_linear_30x3_s": el, "balance_error": r.energy.balance_error}
 
 

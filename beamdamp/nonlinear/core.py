@@ -238,12 +238,13 @@ class CoreBeam:
             return kernels.DAHL, np.array([law.G, 0.0, 1.0, 0.0, 1.0])
         return None
 
-    def step_mean(self, u_n, v_n, f_ext, f_next, state, dt, theta, rtol, etol, max_iter, f_int_norm, M_norm):
+    def step_mean(self, u_n, v_n, f_ext, f_next, state, dt, theta, rtol, etol, max_iter, reuse_rate, f_int_norm,
+                  M_norm):
         """``newmark.Structure.step_mean``: one energy-consistent step, Newton loop compiled.
 
-        Same equations as Newmark's Python loop around ``internal_mean`` and ``solver``; returns
-        (u, v, a, f_mean_internal, trial_state, iterations) or None when Newton fails (the caller
-        halves the step).
+        Same equations and refactorisation rule as Newmark's Python loop around ``internal_mean``
+        and ``solver``; returns (u, v, a, f_mean_internal, trial_state, iterations) or None when
+        Newton fails (the caller halves the step).
         """
         n, nq = self._n, self.w.size
         u, v, a, f, Kfu = (np.empty(n) for _ in range(5))
@@ -252,7 +253,7 @@ class CoreBeam:
         it = kernels.energy_consistent_step(
             *self._step_ops, *self._law_args, u_n, v_n, self._Kfu_of(u_n), 0.5 * (f_ext + f_next), g0,
             np.ascontiguousarray(state.tau_D, dtype=float).ravel(), float(f_int_norm),
-            float(dt), float(theta), float(rtol), float(etol), int(max_iter), float(M_norm),
+            float(dt), float(theta), float(rtol), float(etol), int(max_iter), float(reuse_rate), float(M_norm),
             u, v, a, f, g1, tau_D1, d_diss, psi1, Kfu, *self._newton_memory)
         if it == -2:
             raise np.linalg.LinAlgError("Newton matrix not positive definite (banded Cholesky)")
@@ -262,6 +263,12 @@ class CoreBeam:
         trial = LawState(g1.reshape(shape), tau_D1.reshape(shape), state.dissipated + d_diss.reshape(shape))
         self._last = (trial, psi1.reshape(shape), u, Kfu)
         return u, v, a, f, trial, int(it)
+
+    @property
+    def factorisations(self) -> int:
+        """Newton-matrix factorisations done by the compiled step since the last ``structure()``."""
+        memory = getattr(self, "_newton_memory", None)
+        return 0 if memory is None else int(memory[2][1])
 
     def structure(self) -> Structure:
         """This beam as a ``newmark.Structure`` (banded solver; compiled energy-consistent step
@@ -277,7 +284,7 @@ class CoreBeam:
                               np.ascontiguousarray(self.w.ravel()))
             self._law_args = law
             # the kernel's work arrays: factor, constant band part and the c_m it was built for
-            self._newton_memory = (np.empty((self._n, self.bw + 1)), np.empty(self._flat[0].size), np.zeros(1))
+            self._newton_memory = (np.empty((self._n, self.bw + 1)), np.empty(self._flat[0].size), np.zeros(2))
             step_mean = self.step_mean
         return Structure(M=self.M, C=self.C, internal=self.internal, energy=self.energy,
                          solver=self.solver, mass_solve=self.mass_solve,

@@ -120,11 +120,10 @@ def band_solve(abt, x):
 
 # ---------------------------------------------------------------------------------------------
 # one step of the energy-consistent scheme, Newton loop included: newmark._try_step_mean's
-# equations with CoreBeam.internal_mean's core (tests/granular/test_kernels.py checks they agree).
-# Full Newton: reusing the previous step's factor for the first correction saved 1 of 2.7
-# factorisations per step but only 6-17 % of the time on the 100-element example, and would make
-# a resumed run differ in the last bits from an uninterrupted one (the factor is not part of the
-# committed state), so every correction refactors.
+# equations with CoreBeam.internal_mean's core, refactorisation rule included (the first
+# iteration of a step, then whenever a correction reduced the residual by less than reuse_rate);
+# tests/granular/test_kernels.py checks they agree.  A factor is never carried from one step to
+# the next: a resumed run must repeat an uninterrupted one bit for bit.
 DAHL, PRESSURE_DAHL = 0, 1
 # law parameter vectors ``lp``:  DAHL: (G_E, G_NL, G_D, c = mu_D P, n_D)
 #                                PRESSURE_DAHL: (G_E, G_NL, G_D, n_D, mu_D, P0, R, max_change, max_substeps)
@@ -150,7 +149,7 @@ def _norm(x):
 def energy_consistent_step(M_p, M_i, M_x, KfB_p, KfB_i, KfB_x, Bt_p, Bt_i, Bt_x, C_p, C_i, C_x,
                            band_M, band_Kf, band_C, P_p, P_i, P_x, perm, w, family, lp,
                            u_n, v_n, Kfu_n, f_mean, g0, tau_D0, f_int_n_norm,
-                           dt, theta, rtol, etol, max_iter, M_norm,
+                           dt, theta, rtol, etol, max_iter, reuse_rate, M_norm,
                            u, v, a, f, g1, tau_D1, d_diss, psi1, Kfu, factor, base, key):
     """One Newton-solved step of ``newmark.energy_consistent(theta)`` for a CoreBeam.
 
@@ -164,7 +163,8 @@ def energy_consistent_step(M_p, M_i, M_x, KfB_p, KfB_i, KfB_x, Bt_p, Bt_i, Bt_x,
     -2 if a Newton matrix is not positive definite.
     Work arrays kept between calls: ``factor`` (n, u + 1), the Cholesky factor; ``base`` (flat
     band), the constant part c_m M + c_c C + K_faces / 2 of the Newton matrix, rebuilt when the
-    time step changes; ``key`` (1,): the c_m it was built for (0: none).
+    time step changes; ``key`` (2,): the c_m it was built for (0: none) and the number of
+    factorisations so far (a counter for diagnostics).
     """
     n, nq = u_n.size, w.size
     G_E, G_NL, G_D = lp[0], lp[1], lp[2]
@@ -186,6 +186,7 @@ def energy_consistent_step(M_p, M_i, M_x, KfB_p, KfB_i, KfB_x, Bt_p, Bt_i, Bt_x,
     floor = c_m * M_norm * (2.0 * dt * _norm(v_n)) * 1e-14     # round-off of the inertia term
     fm_norm = _norm(f_mean)
     energy0 = 0.0
+    r_prev = 0.0
     for it in range(1, max_iter + 1):
         for i in range(n):
             u[i] = u_n[i] + step[i]
@@ -224,13 +225,16 @@ def energy_consistent_step(M_p, M_i, M_x, KfB_p, KfB_i, KfB_x, Bt_p, Bt_i, Bt_x,
             return it - 1
         if rnorm <= rtol * scale and (it == 1 or abs(np.dot(du, r)) <= etol * energy0):
             return it - 1
-        for k in range(base.size):         # the Newton matrix at the current tangent
-            s = 0.0
-            for j in range(P_p[k], P_p[k + 1]):
-                s += P_x[j] * tan2[P_i[j]]
-            factor_flat[k] = base[k] + 0.5 * s
-        if band_cholesky(factor) != 0:
-            return -2
+        if it == 1 or rnorm > reuse_rate * r_prev:      # the Newton matrix at the current tangent
+            for k in range(base.size):
+                s = 0.0
+                for j in range(P_p[k], P_p[k + 1]):
+                    s += P_x[j] * tan2[P_i[j]]
+                factor_flat[k] = base[k] + 0.5 * s
+            if band_cholesky(factor) != 0:
+                return -2
+            key[1] += 1.0
+        r_prev = rnorm
         for k in range(n):
             x[k] = r[perm[k]]
         band_solve(factor, x)

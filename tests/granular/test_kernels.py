@@ -125,8 +125,17 @@ def test_compiled_step_is_the_python_newton_loop(law, damped):
     core = CoreBeam(beam, law, C=(2e-2 * beam.M if damped else None))
     fast = core.structure()
     assert fast.step_mean is not None
-    slow = dataclasses.replace(fast, step_mean=None)     # Newmark's own loop around internal_mean
-    a, b = free_decay(fast, core), free_decay(slow, core)
+    calls = []
+
+    def counting_solver(*args):
+        calls.append(1)
+        return core.solver(*args)
+
+    # Newmark's own loop around internal_mean and the band solver
+    slow = dataclasses.replace(fast, step_mean=None, solver=counting_solver)
+    a = free_decay(fast, core)
+    factorisations = core.factorisations
+    b = free_decay(slow, core)
     w_a, w_b = np.array(a.observed), np.array(b.observed)
     assert np.max(np.abs(w_a - w_b)) <= 1e-9 * np.max(np.abs(w_b))
     e_a, e_b = a.energy, b.energy
@@ -139,6 +148,7 @@ def test_compiled_step_is_the_python_newton_loop(law, damped):
         assert a.newton.max() <= 2 and b.newton.max() <= 2 and a.newton.mean() < 1.1
     else:
         assert np.array_equal(a.newton, b.newton)                 # the same Newton iterations
+        assert factorisations == len(calls) < a.newton.sum()      # and the same chord corrections
         assert e_b.dissipated > 0.05 * e_b.work_in                # the core does yield here
 
 
@@ -159,3 +169,30 @@ def test_compiled_step_failures_are_reported_like_the_python_loop():
     for s in (fast, dataclasses.replace(fast, step_mean=None)):
         with pytest.raises(np.linalg.LinAlgError, match="not positive definite"):
             free_decay(s, bad, n_steps=2)
+
+
+def test_chord_corrections_keep_the_answer_with_fewer_factorisations():
+    import dataclasses
+
+    beam = cantilever(n_elements=12)
+    core = CoreBeam(beam, DahlLaw(G_E=2e6, G_D=8e6, mu_D=0.25, P=3e4))
+    calls = []
+
+    def counting_solver(*args):
+        calls.append(1)
+        return core.solver(*args)
+
+    s = dataclasses.replace(core.structure(), step_mean=None, solver=counting_solver)
+    runs = {}
+    for rate in (0.0, 0.03):
+        calls.clear()
+        r = free_decay(s, core, reuse_rate=rate)
+        runs[rate] = (np.array(r.observed), len(calls), int(r.newton.sum()), r.energy)
+    (w0, f0, n0, e0), (w1, f1, n1, e1) = runs[0.0], runs[0.03]
+    assert f0 == n0                      # full Newton: one factorisation per correction
+    assert f1 < 0.8 * f0 and n1 >= n0    # chord corrections: fewer factorisations, a few more solves
+    assert np.max(np.abs(w1 - w0)) <= 1e-6 * np.max(np.abs(w0))     # both converged to rtol = 1e-9
+    assert abs(e1.dissipated - e0.dissipated) <= 1e-6 * e0.dissipated
+    assert e1.balance_error <= 1e-10
+    with pytest.raises(ValueError, match="reuse_rate"):
+        free_decay(s, core, reuse_rate=1.0)

@@ -353,14 +353,22 @@ def plots(rows, steps, order, elements):
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--quick", action="store_true", help="smaller sizes (smoke run)")
-    parser.add_argument("--speed-only", action="store_true", help="only the speed part (prints it, writes nothing)")
+    parser.add_argument("--speed-only", action="store_true",
+                        help="only the speed part: prints it and (without --quick) replaces the speed entry of "
+                             "docs/granular-core/summary.json")
     args = parser.parse_args(argv)
     from beamdamp.nonlinear.core import CoreBeam
 
     load = os.getloadavg()
     if args.speed_only:
-        print(json.dumps({"speed": speed(2000 if args.quick else 10000), "load_average": [load, os.getloadavg()]},
-                         indent=1))
+        perf = speed(2000 if args.quick else 10000)
+        print(json.dumps({"speed": perf, "load_average": [load, os.getloadavg()]}, indent=1))
+        if not args.quick:
+            path = DOCS / "summary.json"
+            summary = json.loads(path.read_text())
+            summary["speed"] = perf
+            summary["speed_load_average"] = [load, os.getloadavg()]
+            path.write_text(json.dumps(summary, indent=1))
         return 0
     scene, beam, law = load_example(20 if args.quick else 40)
     core = CoreBeam(beam, law)

@@ -270,6 +270,9 @@ def load_checkpoint(path, nm, dt: float, n_steps: int, arrays: dict) -> tuple[in
             setattr(nm, k, v.copy() if v.ndim else v.item())
         for k in _ACC_FIELDS:
             setattr(nm.acc, k, float(data[f"acc_{k}"]))
+        # M v of the restored velocity: the energy-consistent scheme books theta dv.M dv from it
+        # (the same product as an uninterrupted run's, so the accounts repeat bit for bit)
+        nm._Mv = nm.s.M @ nm.v
         fields = {k[len("state_"):]: data[k].copy() for k in data.files if k.startswith("state_")}
         nm.state = type(nm.state)(**fields)
         j = int(data["step"])

@@ -212,7 +212,8 @@ def test_sdof_dahl_oscillator_decay_versus_equivalent_linear(glass_law, glass_ha
         assert sdof_decay_ratio(glass_law, glass_harmonic, x0) == pytest.approx(1.0, abs=0.05)
 
 
-def test_interrupted_run_resumes_bit_identically(beam20, glass_law, tmp_path):
+@pytest.mark.parametrize("theta", [None, 0.005], ids=["hht", "energy-consistent-compiled"])
+def test_interrupted_run_resumes_bit_identically(beam20, glass_law, tmp_path, theta):
     core = CoreBeam(beam20, glass_law)
     shape, f = linear_shape(beam20, glass_law, 1)
     dt, n = 1.0 / (100 * f), 400
@@ -222,7 +223,7 @@ def test_interrupted_run_resumes_bit_identically(beam20, glass_law, tmp_path):
     def force(t):
         return load * 0.02 * np.sin(2 * np.pi * f * t)
 
-    full = simulate(core, 0 * shape, 0 * shape, force, dt, n, probes=probes)
+    full = simulate(core, 0 * shape, 0 * shape, force, dt, n, probes=probes, theta=theta)
 
     class Killed(Exception):
         pass
@@ -234,9 +235,9 @@ def test_interrupted_run_resumes_bit_identically(beam20, glass_law, tmp_path):
 
     ck = tmp_path / "ck.npz"
     with pytest.raises(Killed):
-        simulate(core, 0 * shape, 0 * shape, dying, dt, n, probes=probes, checkpoint=ck, checkpoint_every=100,
+        simulate(core, 0 * shape, 0 * shape, dying, dt, n, probes=probes, theta=theta, checkpoint=ck, checkpoint_every=100,
                  csv_path=tmp_path / "a.csv")
-    again = simulate(core, 0 * shape, 0 * shape, force, dt, n, probes=probes, checkpoint=ck, checkpoint_every=100,
+    again = simulate(core, 0 * shape, 0 * shape, force, dt, n, probes=probes, theta=theta, checkpoint=ck, checkpoint_every=100,
                      resume=True, csv_path=tmp_path / "a.csv")
     assert again["resumed_from_step"] == 200
     assert np.array_equal(again["w"], full["w"])

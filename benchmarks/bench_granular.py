@@ -282,9 +282,9 @@ def speed(n_steps, rounds=5):
             results[name] = r
     r = results["compiled"]
     n_newton = float(r.newton.mean())
-    s = core.structure()                              # fresh counter: one more run to count factorisations
+    count = core.factorisations                       # one more run to count factorisations
     run(s, n_steps // 5)
-    n_factor = core.factorisations / (n_steps // 5)
+    n_factor = (core.factorisations - count) / (n_steps // 5)
     best = {k: min(v) for k, v in ms.items()}
     # the analysis as a user runs it (recording the tip, energies, Newton counts) and the tight tolerance
     t0 = time.perf_counter()

@@ -34,6 +34,9 @@ from beamdamp.nonlinear.kernels import assemble_band, band_cholesky, band_solve,
 from constitutive.laws import DahlLaw, LawState, LinearElastic, PressureDahlLaw
 
 
+_NOT_PD = "Newton matrix not positive definite (banded Cholesky)"
+
+
 class FastCSR:
     """A CSR matrix whose ``@`` with a vector runs in a Numba kernel (no scipy call overhead).
 
@@ -81,6 +84,16 @@ class CoreBeam:
         self._kfu_key, self._kfu = None, None
         self._mass_lu = None
         self._cache_key, self._cache = None, None
+        self._law_args = self._compiled_law()
+        if self._law_args is not None:            # what the compiled step reads, in its argument order
+            csr = lambda A: (A.indptr, A.indices, A.data)
+            none = (np.zeros(0, np.int32), np.zeros(0, np.int32), np.zeros(0))
+            self._step_ops = (*csr(self.M.sparse), *csr(self._KfB.sparse), *csr(self.Bt.sparse),
+                              *(csr(self.C.sparse) if self.C is not None else none),
+                              *self._flat, self.P.indptr, self.P.indices, self.P.data, self.perm,
+                              np.ascontiguousarray(self.w.ravel()))
+            # its work arrays: factor, constant band part, (c_m it was built for, factorisation count)
+            self._newton_memory = (np.empty((self._n, self.bw + 1)), np.empty(self._flat[0].size), np.zeros(2))
 
     # ------------------------------------------------------------------ banded machinery
     def _build_band(self) -> None:
@@ -138,7 +151,7 @@ class CoreBeam:
         """``newmark.Structure.solver``: banded Cholesky of the Newton matrix; returns solve(rhs)."""
         ab = self.band(tangent_q, c_m, c_c, c_k)
         if band_cholesky(ab):
-            raise np.linalg.LinAlgError("Newton matrix not positive definite (banded Cholesky)")
+            raise np.linalg.LinAlgError(_NOT_PD)
         perm, iperm = self.perm, self.iperm
 
         def solve(rhs):
@@ -255,8 +268,8 @@ class CoreBeam:
             np.ascontiguousarray(state.tau_D, dtype=float).ravel(), float(f_int_norm),
             float(dt), float(theta), float(rtol), float(etol), int(max_iter), float(reuse_rate), float(M_norm),
             u, v, a, f, g1, tau_D1, d_diss, psi1, Kfu, *self._newton_memory)
-        if it == -2:
-            raise np.linalg.LinAlgError("Newton matrix not positive definite (banded Cholesky)")
+        if it == kernels.NOT_POSITIVE_DEFINITE:
+            raise np.linalg.LinAlgError(_NOT_PD)
         if it < 0:
             return None
         shape = np.shape(state.gamma)
@@ -266,26 +279,12 @@ class CoreBeam:
 
     @property
     def factorisations(self) -> int:
-        """Newton-matrix factorisations done by the compiled step since the last ``structure()``."""
-        memory = getattr(self, "_newton_memory", None)
-        return 0 if memory is None else int(memory[2][1])
+        """Newton-matrix factorisations done by the compiled step so far (0 without one)."""
+        return 0 if self._law_args is None else int(self._newton_memory[2][1])
 
     def structure(self) -> Structure:
         """This beam as a ``newmark.Structure`` (banded solver; compiled energy-consistent step
         for the Dahl-family and linear laws)."""
-        law = self._compiled_law()
-        step_mean = None
-        if law is not None:
-            csr = lambda A: (A.indptr, A.indices, A.data)
-            none = (np.zeros(0, np.int32), np.zeros(0, np.int32), np.zeros(0))
-            self._step_ops = (*csr(self.M.sparse), *csr(self._KfB.sparse), *csr(self.Bt.sparse),
-                              *(csr(self.C.sparse) if self.C is not None else none),
-                              *self._flat, self.P.indptr, self.P.indices, self.P.data, self.perm,
-                              np.ascontiguousarray(self.w.ravel()))
-            self._law_args = law
-            # the kernel's work arrays: factor, constant band part and the c_m it was built for
-            self._newton_memory = (np.empty((self._n, self.bw + 1)), np.empty(self._flat[0].size), np.zeros(2))
-            step_mean = self.step_mean
         return Structure(M=self.M, C=self.C, internal=self.internal, energy=self.energy,
-                         solver=self.solver, mass_solve=self.mass_solve,
-                         internal_mean=self.internal_mean, step_mean=step_mean)
+                         solver=self.solver, mass_solve=self.mass_solve, internal_mean=self.internal_mean,
+                         step_mean=None if self._law_args is None else self.step_mean)

@@ -51,6 +51,16 @@ def assemble_band(band_M, band_Kf, band_C, c_m, c_c, c_k, P_indptr, P_indices, P
         out[r] = v
 
 
+@njit(cache=True, inline="always")
+def _mean_point(g0, g1, tau0, tau1, G1, psi0, psi1, d, rel):
+    """(tau_m, tan_m) of one point over g0 -> g1: the formulas of ``mean_stress``."""
+    dg = g1 - g0
+    if abs(dg) > rel * (abs(g0) + abs(g1)) + 1e-300:
+        t = (psi1 - psi0 + d) / dg
+        return t, max((tau1 - t) / dg, 0.0)
+    return 0.5 * (tau0 + tau1), max(0.5 * G1, 0.0)
+
+
 @njit(cache=True)
 def mean_stress(g0, g1, tau0, tau1, G1, psi0, psi1, d_diss, rel, tau_m, tan_m):
     """Mean stress over each increment g0 -> g1 and its derivative (energy-consistent scheme).
@@ -59,14 +69,7 @@ def mean_stress(g0, g1, tau0, tau1, G1, psi0, psi1, d_diss, rel, tau_m, tan_m):
     |g1 - g0| <= rel (|g0| + |g1|) the quotient is round-off: trapezoid (tau0 + tau1)/2, G1/2.
     """
     for i in range(g0.size):
-        dg = g1[i] - g0[i]
-        if abs(dg) > rel * (abs(g0[i]) + abs(g1[i])) + 1e-300:
-            t = (psi1[i] - psi0[i] + d_diss[i]) / dg
-            tau_m[i] = t
-            tan_m[i] = max((tau1[i] - t) / dg, 0.0)
-        else:
-            tau_m[i] = 0.5 * (tau0[i] + tau1[i])
-            tan_m[i] = max(0.5 * G1[i], 0.0)
+        tau_m[i], tan_m[i] = _mean_point(g0[i], g1[i], tau0[i], tau1[i], G1[i], psi0[i], psi1[i], d_diss[i], rel)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -125,6 +128,7 @@ def band_solve(abt, x):
 # tests/granular/test_kernels.py checks they agree.  A factor is never carried from one step to
 # the next: a resumed run must repeat an uninterrupted one bit for bit.
 DAHL, PRESSURE_DAHL = 0, 1
+NOT_CONVERGED, NOT_POSITIVE_DEFINITE = -1, -2        # the step's failure codes
 # law parameter vectors ``lp``:  DAHL: (G_E, G_NL, G_D, c = mu_D P, n_D)
 #                                PRESSURE_DAHL: (G_E, G_NL, G_D, n_D, mu_D, P0, R, max_change, max_substeps)
 _ROUNDOFF = 1e-13          # as newmark._ROUNDOFF
@@ -159,8 +163,8 @@ def energy_consistent_step(M_p, M_i, M_x, KfB_p, KfB_i, KfB_x, Bt_p, Bt_i, Bt_x,
     core strains g0 and Dahl stresses tau_D0 at the points) and the mean external force.
     Writes the accepted trial into u, v, a, f (mean internal force), g1, tau_D1, d_diss (this
     step's dissipation density), psi1 (free energy density), Kfu (K_faces u). Returns the Newton
-    iterations (>= 0), -1 if Newton did not converge in max_iter or met a non-finite residual,
-    -2 if a Newton matrix is not positive definite.
+    iterations (>= 0), NOT_CONVERGED if Newton did not converge in max_iter or met a non-finite
+    residual, NOT_POSITIVE_DEFINITE if a Newton matrix is not positive definite.
     Work arrays kept between calls: ``factor`` (n, u + 1), the Cholesky factor; ``base`` (flat
     band), the constant part c_m M + c_c C + K_faces / 2 of the Newton matrix, rebuilt when the
     time step changes; ``key`` (2,): the c_m it was built for (0: none) and the number of
@@ -201,13 +205,9 @@ def energy_consistent_step(M_p, M_i, M_x, KfB_p, KfB_i, KfB_x, Bt_p, Bt_i, Bt_x,
             tau_D1[q], d_diss[q] = td, d
             tau1 = td + (G_E + G_NL * g * g) * g
             psi1[q] = td * td * (0.5 / G_D) + g * g * (0.5 * G_E + 0.25 * G_NL * g * g)
-            dg = g - g0[q]
-            if abs(dg) > _MEAN_REL * (abs(g0[q]) + abs(g)) + 1e-300:      # exact mean stress
-                tm = (psi1[q] - psi0[q] + d) / dg
-                tan2[q] = 2.0 * max((tau1 - tm) / dg, 0.0)
-            else:                                                        # trapezoid
-                tm = 0.5 * (tau0[q] + tau1)
-                tan2[q] = max(t + G_E + 3.0 * G_NL * g * g, 0.0)
+            tm, tan_m = _mean_point(g0[q], g, tau0[q], tau1, t + G_E + 3.0 * G_NL * g * g, psi0[q], psi1[q], d,
+                                    _MEAN_REL)
+            tan2[q] = 2.0 * tan_m
             tau_w[q] = w[q] * tm
         csr_matvec(Bt_p, Bt_i, Bt_x, tau_w, f)
         for i in range(n):
@@ -219,7 +219,7 @@ def energy_consistent_step(M_p, M_i, M_x, KfB_p, KfB_i, KfB_x, Bt_p, Bt_i, Bt_x,
             r[i] = f_mean[i] - Ma[i] - f[i] - (0.5 * Cv[i] if has_C else 0.0)
         rnorm = _norm(r)
         if not math.isfinite(rnorm):
-            return -1
+            return NOT_CONVERGED
         scale = max(_norm(Ma), _norm(f), fm_norm, f_int_n_norm, 1e-300)
         if rnorm <= _ROUNDOFF * scale + floor:
             return it - 1
@@ -232,7 +232,7 @@ def energy_consistent_step(M_p, M_i, M_x, KfB_p, KfB_i, KfB_x, Bt_p, Bt_i, Bt_x,
                     s += P_x[j] * tan2[P_i[j]]
                 factor_flat[k] = base[k] + 0.5 * s
             if band_cholesky(factor) != 0:
-                return -2
+                return NOT_POSITIVE_DEFINITE
             key[1] += 1.0
         r_prev = rnorm
         for k in range(n):
@@ -244,4 +244,4 @@ def energy_consistent_step(M_p, M_i, M_x, KfB_p, KfB_i, KfB_x, Bt_p, Bt_i, Bt_x,
             energy0 = abs(np.dot(du, r))
         for i in range(n):
             step[i] += du[i]
-    return -1
+    return NOT_CONVERGED

@@ -133,8 +133,9 @@ def test_compiled_step_is_the_python_newton_loop(law, damped):
 
     # Newmark's own loop around internal_mean and the band solver
     slow = dataclasses.replace(fast, step_mean=None, solver=counting_solver)
+    count = core.factorisations
     a = free_decay(fast, core)
-    factorisations = core.factorisations
+    factorisations = core.factorisations - count
     b = free_decay(slow, core)
     w_a, w_b = np.array(a.observed), np.array(b.observed)
     assert np.max(np.abs(w_a - w_b)) <= 1e-9 * np.max(np.abs(w_b))

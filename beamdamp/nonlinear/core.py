@@ -92,8 +92,8 @@ class CoreBeam:
                               *(csr(self.C.sparse) if self.C is not None else none),
                               *self._flat, self.P.indptr, self.P.indices, self.P.data, self.perm,
                               np.ascontiguousarray(self.w.ravel()))
-            # its work arrays: factor, constant band part, (c_m it was built for, factorisation count)
-            self._newton_memory = (np.empty((self._n, self.bw + 1)), np.empty(self._flat[0].size), np.zeros(2))
+            # its work arrays: factor, constant band part, (c_m, c_c it was built for, factorisation count)
+            self._newton_memory = (np.empty((self._n, self.bw + 1)), np.empty(self._flat[0].size), np.zeros(3))
 
     # ------------------------------------------------------------------ banded machinery
     def _build_band(self) -> None:
@@ -280,7 +280,7 @@ class CoreBeam:
     @property
     def factorisations(self) -> int:
         """Newton-matrix factorisations done by the compiled step so far (0 without one)."""
-        return 0 if self._law_args is None else int(self._newton_memory[2][1])
+        return 0 if self._law_args is None else int(self._newton_memory[2][2])
 
     def structure(self) -> Structure:
         """This beam as a ``newmark.Structure`` (banded solver; compiled energy-consistent step

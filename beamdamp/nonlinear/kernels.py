@@ -167,17 +167,17 @@ def energy_consistent_step(M_p, M_i, M_x, KfB_p, KfB_i, KfB_x, Bt_p, Bt_i, Bt_x,
     residual, NOT_POSITIVE_DEFINITE if a Newton matrix is not positive definite.
     Work arrays kept between calls: ``factor`` (n, u + 1), the Cholesky factor; ``base`` (flat
     band), the constant part c_m M + c_c C + K_faces / 2 of the Newton matrix, rebuilt when the
-    time step changes; ``key`` (2,): the c_m it was built for (0: none) and the number of
-    factorisations so far (a counter for diagnostics).
+    time step or theta changes; ``key`` (3,): the (c_m, c_c) it was built for (c_m = 0: none)
+    and the number of factorisations so far (a counter for diagnostics).
     """
     n, nq = u_n.size, w.size
     G_E, G_NL, G_D = lp[0], lp[1], lp[2]
     has_C = C_p.size > 0
     c_v = 1.0 / (dt * (0.5 + theta))
     c_m, c_c = c_v / dt, (0.5 * c_v if has_C else 0.0)
-    if key[0] != c_m:                      # a new time step: a new constant part
+    if key[0] != c_m or key[1] != c_c:     # a new time step: a new constant part
         assemble_band(band_M, band_Kf, band_C, c_m, c_c, 0.5, P_p, P_i, P_x, np.zeros(nq), base)
-        key[0] = c_m
+        key[0], key[1] = c_m, c_c
     tau0, psi0 = np.empty(nq), np.empty(nq)
     for q in range(nq):
         g = g0[q]
@@ -233,7 +233,7 @@ def energy_consistent_step(M_p, M_i, M_x, KfB_p, KfB_i, KfB_x, Bt_p, Bt_i, Bt_x,
                 factor_flat[k] = base[k] + 0.5 * s
             if band_cholesky(factor) != 0:
                 return NOT_POSITIVE_DEFINITE
-            key[1] += 1.0
+            key[2] += 1.0
         r_prev = rnorm
         for k in range(n):
             x[k] = r[perm[k]]

@@ -197,3 +197,30 @@ def test_chord_corrections_keep_the_answer_with_fewer_factorisations():
     assert e1.balance_error <= 1e-10
     with pytest.raises(ValueError, match="reuse_rate"):
         free_decay(s, core, reuse_rate=1.0)
+
+
+def test_compiled_step_rebuilds_its_constant_matrix_for_a_new_time_step():
+    # one CoreBeam, damped, integrated with two (dt, theta) pairs of the same c_m = 1/(dt^2 (1/2 + theta))
+    # but different c_c: each run must match a fresh CoreBeam's
+    import dataclasses
+
+    from beamdamp.newmark import energy_consistent, integrate
+    from beamdamp.nonlinear.transient import linear_shape
+
+    beam = cantilever(n_elements=8)
+    law = DahlLaw(G_E=2e6, G_D=8e6, mu_D=0.25, P=3e4)
+    shared = CoreBeam(beam, law, C=2e-2 * beam.M)
+    shape, f = linear_shape(beam, law, 1)
+    u0 = 3e-3 * shape / np.max(np.abs(shape))
+    # dt = 5 and 4 units of 2^-14 s (~50 and 60 steps per period), theta 0 and 0.28125: the same
+    # c_m to the last bit (asserted below), c_c 25 % apart
+    dt1, th1, dt2, th2 = 5 * 2.0 ** -14, 0.0, 4 * 2.0 ** -14, 0.28125
+    c_v = [1.0 / (dt * (0.5 + th)) for dt, th in ((dt1, th1), (dt2, th2))]
+    assert c_v[0] / dt1 == c_v[1] / dt2 and c_v[0] != c_v[1]
+    for dt, th in ((dt1, th1), (dt2, th2), (dt1, th1)):
+        got = integrate(shared.structure(), u0, 0 * u0, dt, 30, state0=shared.initial_state(),
+                        scheme=energy_consistent(th))
+        fresh = CoreBeam(beam, law, C=2e-2 * beam.M)
+        ref = integrate(fresh.structure(), u0, 0 * u0, dt, 30, state0=fresh.initial_state(),
+                        scheme=energy_consistent(th))
+        assert np.array_equal(got.u, ref.u)

@@ -67,6 +67,8 @@ def _norm(x: np.ndarray) -> float:
 
 # relative residual that counts as exact: a few hundred ulps of the largest force term
 _ROUNDOFF = 1e-13
+# relative round-off of the inertia term c_m M (du - dt v_n): the residual floor at small dt
+_INERTIA_ROUNDOFF = 1e-14
 
 # --------------------------------------------------------------------------------------------
 # scheme parameters
@@ -354,7 +356,7 @@ class Newmark:
                 return None
             scale = max(_norm(Ma), _norm(f_int), _norm(f_mean), _norm(self.f_int), 1e-300)
             if floor is None:
-                floor = c_m * self._M_norm * (_norm(step_u) + dt * _norm(v_n)) * 1e-14
+                floor = c_m * self._M_norm * (_norm(step_u) + dt * _norm(v_n)) * _INERTIA_ROUNDOFF
             if rnorm <= _ROUNDOFF * scale + floor:
                 return u, v, a, f_int, f_next, trial, it - 1
             if rnorm <= self.rtol * scale and (it == 1 or abs(du @ r) <= self.etol * energy0):
@@ -401,7 +403,7 @@ class Newmark:
             scale = max(_norm(Ma), _norm(f_int), _norm(f_alpha), _norm(self.f_int), 1e-300)
             if inertia_floor is None:
                 # round-off of the inertia term c_m M (du - dt v_n), the usual limit at small dt
-                inertia_floor = c_m * _norm(M @ (np.abs(step_u) + dt * np.abs(v_n))) * 1e-14
+                inertia_floor = c_m * _norm(M @ (np.abs(step_u) + dt * np.abs(v_n))) * _INERTIA_ROUNDOFF
             rnorm = _norm(r)
             # below the round-off floor no iteration can improve the residual any further
             if rnorm <= _ROUNDOFF * scale + inertia_floor:

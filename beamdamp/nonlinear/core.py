@@ -203,11 +203,10 @@ class CoreBeam:
         psi0, tau0 = self._committed(state)
         psi1 = law.free_energy(trial)
         tau_m, tan_m = np.empty_like(g1), np.empty_like(g1)
-        # below 1e-5 relative the trapezoid is exact to O(dg^2) and the difference quotient noisy
         mean_stress(np.ascontiguousarray(g0, dtype=float), g1, np.ascontiguousarray(tau0, dtype=float),
                     np.ascontiguousarray(tau1, dtype=float), np.ascontiguousarray(G1, dtype=float),
                     np.ascontiguousarray(psi0, dtype=float), np.ascontiguousarray(psi1, dtype=float),
-                    np.ascontiguousarray(d_diss, dtype=float), 1e-5, tau_m, tan_m)
+                    np.ascontiguousarray(d_diss, dtype=float), kernels.MEAN_REL, tau_m, tan_m)
         f = 0.5 * (self._Kfu_of(u_n) + Kfu) + self.Bt @ (self.w * tau_m)
         self._last = (trial, psi1, u, Kfu)
         return f, 2.0 * tan_m, trial

@@ -20,6 +20,7 @@ import math
 import numpy as np
 from numba import njit
 
+from beamdamp.newmark import _INERTIA_ROUNDOFF, _ROUNDOFF
 from constitutive.integrate import _dahl_point, _pressure_dahl_point, _pressure_point_substeps
 
 
@@ -34,6 +35,15 @@ def csr_matvec(indptr, indices, data, x, y):
         y[i] = s
 
 
+@njit(cache=True, inline="always")
+def _core_band_entry(P_indptr, P_indices, P_data, tangent_q, r):
+    """Entry r of the core part P tangent_q of the band (P: CoreBeam's scatter matrix)."""
+    s = 0.0
+    for k in range(P_indptr[r], P_indptr[r + 1]):
+        s += P_data[k] * tangent_q[P_indices[k]]
+    return s
+
+
 @njit(cache=True)
 def assemble_band(band_M, band_Kf, band_C, c_m, c_c, c_k, P_indptr, P_indices, P_data, tangent_q, out):
     """out = c_m band_M + c_c band_C + c_k (band_Kf + P tangent_q), all flat band arrays.
@@ -42,10 +52,7 @@ def assemble_band(band_M, band_Kf, band_C, c_m, c_c, c_k, P_indptr, P_indices, P
     weights, so P tangent_q is the band of B^T diag(w G_t) B. ``band_C`` is ignored when c_c = 0.
     """
     for r in range(out.size):
-        s = 0.0
-        for k in range(P_indptr[r], P_indptr[r + 1]):
-            s += P_data[k] * tangent_q[P_indices[k]]
-        v = c_m * band_M[r] + c_k * (band_Kf[r] + s)
+        v = c_m * band_M[r] + c_k * (band_Kf[r] + _core_band_entry(P_indptr, P_indices, P_data, tangent_q, r))
         if c_c != 0.0:
             v += c_c * band_C[r]
         out[r] = v
@@ -131,8 +138,9 @@ DAHL, PRESSURE_DAHL = 0, 1
 NOT_CONVERGED, NOT_POSITIVE_DEFINITE = -1, -2        # the step's failure codes
 # law parameter vectors ``lp``:  DAHL: (G_E, G_NL, G_D, c = mu_D P, n_D)
 #                                PRESSURE_DAHL: (G_E, G_NL, G_D, n_D, mu_D, P0, R, max_change, max_substeps)
-_ROUNDOFF = 1e-13          # as newmark._ROUNDOFF
-_MEAN_REL = 1e-5           # as CoreBeam.internal_mean: below it the trapezoid replaces the quotient
+# below this relative increment the trapezoid replaces the mean-stress quotient (exact to O(dg^2)
+# there, while the difference quotient is noisy); CoreBeam.internal_mean uses it too
+MEAN_REL = 1e-5
 
 
 @njit(cache=True, inline="always")
@@ -187,7 +195,7 @@ def energy_consistent_step(M_p, M_i, M_x, KfB_p, KfB_i, KfB_x, Bt_p, Bt_i, Bt_x,
     KB, Ma, r, Cv, du, x = np.empty(n + nq), np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n)
     tau_w, tan2 = np.empty(nq), np.empty(nq)
     factor_flat = factor.reshape(-1)
-    floor = c_m * M_norm * (2.0 * dt * _norm(v_n)) * 1e-14     # round-off of the inertia term
+    floor = c_m * M_norm * (2.0 * dt * _norm(v_n)) * _INERTIA_ROUNDOFF     # as newmark's first iteration
     fm_norm = _norm(f_mean)
     energy0 = 0.0
     r_prev = 0.0
@@ -206,7 +214,7 @@ def energy_consistent_step(M_p, M_i, M_x, KfB_p, KfB_i, KfB_x, Bt_p, Bt_i, Bt_x,
             tau1 = td + (G_E + G_NL * g * g) * g
             psi1[q] = td * td * (0.5 / G_D) + g * g * (0.5 * G_E + 0.25 * G_NL * g * g)
             tm, tan_m = _mean_point(g0[q], g, tau0[q], tau1, t + G_E + 3.0 * G_NL * g * g, psi0[q], psi1[q], d,
-                                    _MEAN_REL)
+                                    MEAN_REL)
             tan2[q] = 2.0 * tan_m
             tau_w[q] = w[q] * tm
         csr_matvec(Bt_p, Bt_i, Bt_x, tau_w, f)
@@ -227,10 +235,7 @@ def energy_consistent_step(M_p, M_i, M_x, KfB_p, KfB_i, KfB_x, Bt_p, Bt_i, Bt_x,
             return it - 1
         if it == 1 or rnorm > reuse_rate * r_prev:      # the Newton matrix at the current tangent
             for k in range(base.size):
-                s = 0.0
-                for j in range(P_p[k], P_p[k + 1]):
-                    s += P_x[j] * tan2[P_i[j]]
-                factor_flat[k] = base[k] + 0.5 * s
+                factor_flat[k] = base[k] + 0.5 * _core_band_entry(P_p, P_i, P_x, tan2, k)
             if band_cholesky(factor) != 0:
                 return NOT_POSITIVE_DEFINITE
             key[2] += 1.0

@@ -173,6 +173,10 @@ class Structure:
     step_mean(u_n, v_n, f_n, f_next, state, dt, theta, rtol, etol, max_iter, reuse_rate, norm_f_int_n, M_norm)
         -> (u, v, a, f_mean, trial_state, iterations) or None: optional, the whole Newton loop of
         one energy-consistent step (the equations of ``Newmark._try_step_mean``) in compiled code.
+    run_mean(committed, dt, theta, n_steps, forces, point, rtol, etol, max_iter, reuse_rate, M_norm) -> records:
+        optional, many such steps and their energy accounts in one compiled call (what
+        :meth:`Newmark.advance` calls; ``committed`` is a dict of the Newmark fields u, v, a, f_int,
+        f_ext, Mv, state, acc (the Energy fields as an array), dissipated0, updated in place).
 
     Example: a linear spring ``internal = lambda u, s: (K @ u, K, s)``.
     """
@@ -185,6 +189,7 @@ class Structure:
     mass_solve: Callable | None = None
     internal_mean: Callable | None = None
     step_mean: Callable | None = None
+    run_mean: Callable | None = None
 
 
 # --------------------------------------------------------------------------------------------
@@ -216,6 +221,9 @@ class Energy:
         return {"work_in": self.work_in, "kinetic": self.kinetic, "elastic": self.elastic,
                 "dissipated": self.dissipated, "viscous": self.viscous, "algorithmic": self.algorithmic,
                 "numerical": self.numerical, "balance_error": self.balance_error}
+
+
+ENERGY_FIELDS = ("work_in", "kinetic", "elastic", "dissipated", "viscous", "algorithmic")
 
 
 @dataclass
@@ -338,25 +346,30 @@ class Newmark:
             return None if out is None else (*out[:4], f_next, *out[4:])
         f_mean = 0.5 * (self.f_ext + f_next)
         th = self.scheme.theta
-        # u_{n+1} - u_n = dt ((1/2 - theta) v_n + (1/2 + theta) v_{n+1})
+        # u_{n+1} - u_n = dt ((1/2 - theta) v_n + (1/2 + theta) v_{n+1}).  The unknown is the
+        # correction delta to the constant-velocity predictor u_n + dt v_n: then v = v_n + c_v delta
+        # and a = c_m delta exactly, with no difference of nearly equal velocities (whose round-off,
+        # times c_m M, used to be the residual's floor at small dt)
         c_v = 1.0 / (dt * (0.5 + th))
         c_m, c_c = c_v / dt, 0.5 * c_v
-        step_u = dt * v_n
+        u_pred = u_n + dt * v_n
+        delta = np.zeros_like(u_n)
         energy0 = None
-        floor = None
+        # the scale of the forces: the load and the last step's internal force (|M a| and |f_int|
+        # of the converged step are within 2x of these; the predictor's own f_int is not a good
+        # scale: stiff high modes in dt v_n inflate it)
+        scale = max(_norm(f_mean), _norm(self.f_int), 1e-300)
+        floor = c_m * self._M_norm * (2.0 * dt * _norm(v_n)) * _INERTIA_ROUNDOFF
         for it in range(1, self.max_iter + 1):
-            u = u_n + step_u
-            v = c_v * (step_u - dt * (0.5 - th) * v_n)
-            a = (v - v_n) / dt
+            u = u_pred + delta
+            v = v_n + c_v * delta
+            a = c_m * delta
             f_int, tangent, trial = self.s.internal_mean(u_n, u, self.state)
             Ma = M @ a
             r = f_mean - Ma - f_int - (0.5 * self._Cv(v + v_n) if C is not None else 0.0)
             rnorm = _norm(r)
             if not math.isfinite(rnorm):          # NaN or inf anywhere in r
                 return None
-            scale = max(_norm(Ma), _norm(f_int), _norm(f_mean), _norm(self.f_int), 1e-300)
-            if floor is None:
-                floor = c_m * self._M_norm * (_norm(step_u) + dt * _norm(v_n)) * _INERTIA_ROUNDOFF
             if rnorm <= _ROUNDOFF * scale + floor:
                 return u, v, a, f_int, f_next, trial, it - 1
             if rnorm <= self.rtol * scale and (it == 1 or abs(du @ r) <= self.etol * energy0):
@@ -367,7 +380,7 @@ class Newmark:
             du = solve(r)
             if energy0 is None:
                 energy0 = abs(du @ r)
-            step_u = step_u + du
+            delta = delta + du
         return None
 
     def _try_step(self, dt: float):
@@ -462,6 +475,50 @@ class Newmark:
         acc.dissipated = float(dissipated) - self.dissipated0
         self.n_newton_total += iters
         return iters
+
+    @property
+    def compiled(self) -> bool:
+        """Whether :meth:`advance` can run: the structure has ``run_mean``, the scheme is the
+        energy-consistent one and the step size is fixed (no ``error_tol``)."""
+        return self.s.run_mean is not None and self.scheme.discrete_gradient and self.error_tol is None
+
+    def advance(self, dt: float, n_steps: int, point: int = -1) -> dict:
+        """Up to n_steps steps of size dt in one compiled call; the records of the steps done.
+
+        Same steps and accounts as n_steps calls of :meth:`step` (the external force is sampled at
+        the end of each step). Stops early before a step whose Newton iterations fail (the caller
+        then calls ``step(dt)``, which halves it). Returns a dict of arrays over the k steps done:
+        t (k,), u (k, n), gamma and tau (k,) of core point ``point`` (if >= 0), energy (k, 6:
+        :class:`Energy`'s fields in order), newton (k,). Needs :attr:`compiled`.
+        """
+        if not self.compiled:
+            raise RuntimeError("advance needs a structure with run_mean, the energy-consistent scheme and no "
+                               "error_tol; use step()")
+        if not dt > 0.0:
+            raise ValueError(f"dt = {dt!r} must be > 0 (time step in s)")
+        times = np.empty(int(n_steps))
+        t = self.t
+        for k in range(times.size):          # accumulated as step() does, so both paths agree
+            t += dt
+            times[k] = t
+        forces = (np.stack([self._force(t) for t in times]) if self.force is not None and times.size
+                  else np.zeros((0, self.u.size)))
+        acc = self.acc
+        committed = {"u": self.u, "v": self.v, "a": self.a, "f_int": self.f_int, "f_ext": self.f_ext,
+                     "Mv": self._Mv, "state": self.state, "dissipated0": self.dissipated0,
+                     "acc": np.array([getattr(acc, k) for k in ENERGY_FIELDS])}
+        rec = self.s.run_mean(committed, dt, self.scheme.theta, times.size, forces, point, self.rtol, self.etol,
+                              self.max_iter, self.reuse_rate, self._M_norm)
+        done = rec["newton"].size
+        if done:
+            self.u, self.v, self.a, self.f_int, self.f_ext = (committed[k] for k in ("u", "v", "a", "f_int", "f_ext"))
+            self._Mv, self.state = committed["Mv"], committed["state"]
+            for k, x in zip(ENERGY_FIELDS, committed["acc"]):
+                setattr(acc, k, float(x))
+            self.t = float(times[done - 1])
+            self.n_newton_total += int(rec["newton"].sum())
+        rec["t"] = times[:done]
+        return rec
 
     def energy(self) -> Energy:
         """A copy of the current energy accounts."""

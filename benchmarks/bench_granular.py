@@ -171,25 +171,22 @@ def _piece_timers():
     from beamdamp.nonlinear import kernels as K
 
     @njit
-    def residual(KfB, Bt, M, u, KB, tau_w, f, Ma, family, lp, g0, tD0, m):
-        n, nq = u.size, tD0.size
+    def residual(B, Bt, base, u, g, tau_w, Btau, Ad, family, lp, g0, tD0, m):
+        nq = tD0.size
         for _ in range(m):
-            K.csr_matvec(KfB[0], KfB[1], KfB[2], u, KB)
+            K.csr_matvec(B[0], B[1], B[2], u, g)
             for q in range(nq):
-                td, t, d = K._core_point(family, lp, g0[q], tD0[q], KB[n + q])
+                td, t, d = K._core_point(family, lp, g0[q], tD0[q], g[q])
                 tau_w[q] = td + t + d
-            K.csr_matvec(Bt[0], Bt[1], Bt[2], tau_w, f)
-            K.csr_matvec(M[0], M[1], M[2], u, Ma)
+            K.csr_matvec(Bt[0], Bt[1], Bt[2], tau_w, Btau)
+            K.band_matvec(base, u, Ad)
 
     @njit
-    def factor(base, P, tan2, ab0, ab, m):
-        flat = ab.reshape(-1)
+    def factor(base, P, tan2, ab, m):
+        flat, bflat = ab.reshape(-1), base.reshape(-1)
         for _ in range(m):
-            for k in range(base.size):
-                s = 0.0
-                for j in range(P[0][k], P[0][k + 1]):
-                    s += P[2][j] * tan2[P[1][j]]
-                flat[k] = base[k] + 0.5 * s
+            for k in range(bflat.size):
+                flat[k] = bflat[k] + 0.5 * K._core_band_entry(P[0], P[1], P[2], tan2, k)
             K.band_cholesky(ab)
 
     @njit
@@ -197,46 +194,60 @@ def _piece_timers():
         for _ in range(m):
             K.band_solve(ab, x)
 
-    return residual, factor, solve
+    @njit
+    def per_step(band_M, band_Kf, u, y, m):         # K_faces v_n, K_faces u, M v: once per step
+        for _ in range(m):
+            K.band_matvec(band_Kf, u, y)
+            K.band_matvec(band_Kf, u, y)
+            K.band_matvec(band_M, u, y)
+
+    return residual, factor, solve, per_step
 
 
 def _breakdown(core, u0, n_newton, n_factor, total_ms):
-    """ms per step of each piece of the compiled step, times its count per step; the rest is Python."""
-    residual, factor, solve = _piece_timers()
+    """ms per step of each piece of the compiled step, times its count per step; the rest is the
+    run kernel's own loops (kinematics, energy accounts, records) and Python between chunks."""
+    residual, factor, solve, per_step = _piece_timers()
     csr = lambda A: (A.indptr, A.indices, A.data)
     n, nq = core._n, core.w.size
     family, lp = core._compiled_law()
+    ops = core._step_ops
+    B, Bt = ops[3:6], ops[6:9]
+    u = u0[core.perm]
     g0 = core.B @ u0
-    args_r = (csr(core._KfB.sparse), csr(core.Bt.sparse), csr(core.M.sparse), u0, np.empty(n + nq), np.empty(nq),
-              np.empty(n), np.empty(n), family, lp, 0.9 * g0, np.zeros(nq))
-    base = core.band(np.zeros(nq), 4e9, 0.0, 0.5).ravel()
-    ab0 = core.band(np.full(nq, 1e6), 4e9, 0.0, 0.5)
-    args_f = (base, csr(core.P), np.full(nq, 1e6), ab0, ab0.copy())
-    args_s = (ab0.copy(), np.random.default_rng(0).normal(size=n))
+    base = core.band(np.zeros(nq), 4e9, 0.0, 0.5)
+    args_r = (B, Bt, base, u, np.empty(nq), np.empty(nq), np.empty(n), np.empty(n), family, lp, 0.9 * g0, np.zeros(nq))
+    args_f = (base, csr(core.P), np.full(nq, 1e6), base.copy())
+    ab = core.band(np.full(nq, 1e6), 4e9, 0.0, 0.5)
     from beamdamp.nonlinear.kernels import band_cholesky
 
-    band_cholesky(args_s[0])
+    band_cholesky(ab)
+    args_s = (ab, np.random.default_rng(0).normal(size=n))
+    args_p = (core.band_M, core.band_Kf, u, np.empty(n))
 
     def clock(fn, args, m=2000):
         fn(*args, 2)
         best = np.inf
-        for _ in range(3):
+        for _ in range(5):
             t = time.perf_counter()
             fn(*args, m)
             best = min(best, (time.perf_counter() - t) / m * 1e3)
         return best
 
-    parts = {"residual: [K_f; B] u, law at the core points, B^T tau, M a": clock(residual, args_r) * (n_newton + 1),
+    parts = {"residual: B u, law at the core points, B^T tau, A delta (band)": clock(residual, args_r) * (n_newton + 1),
              "Newton matrix: band of the core part + banded Cholesky": clock(factor, args_f) * n_factor,
-             "banded solve": clock(solve, args_s) * n_newton}
-    parts["Python (Newmark step, energy accounts, kernel dispatch) and rest"] = max(total_ms - sum(parts.values()), 0.0)
+             "banded solve": clock(solve, args_s) * n_newton,
+             "per step: K_faces v_n, K_faces u, M v (band products)": clock(per_step, args_p)}
+    parts["rest: kinematics, energy accounts, records, Python between chunks"] = max(total_ms - sum(parts.values()), 0.0)
     return parts
 
 
 def speed(n_steps, rounds=5):
-    """ms per step of a 100-element beam: the product's compiled Newton step against the Python
-    Newton loop of beamdamp.newmark (same equations, the implementation before 2026-12-16) and a
-    scipy sparse-LU Newton solve (baseline), interleaved in rounds (this machine's speed drifts)."""
+    """ms per step of a 100-element beam, interleaved in rounds (this machine's speed drifts):
+    the product (``simulate``: compiled runs of steps, energy accounts and records included)
+    against the compiled single step driven by Newmark.step (the product before 2026-12-16
+    session 4), the Python Newton loop of beamdamp.newmark (same equations) and a scipy sparse-LU
+    Newton solve (baseline)."""
     import dataclasses
 
     from beamdamp.newmark import Structure, energy_consistent, integrate, _default_solver
@@ -257,58 +268,60 @@ def speed(n_steps, rounds=5):
         J = c_m * beam.M + c_k * (Kf + B.T @ (B.multiply((w * tangent)[:, None])))
         return _default_solver(J, None, 0 * J, 1.0, 0.0, 0.0)
 
-    variants = {
-        "compiled": (s, n_steps),
-        "compiled_full_newton": (s, n_steps // 2, {"reuse_rate": 0.0}),
-        "python_newton_loop": (dataclasses.replace(s, step_mean=None), max(n_steps // 5, 400)),
-        "scipy_sparse_lu": (Structure(M=beam.M, internal=core.internal, energy=core.energy,
-                                      internal_mean=core.internal_mean, solver=sparse_solver), max(n_steps // 20, 200)),
-    }
+    def run_simulate(n, rtol=1e-7):
+        t0 = time.perf_counter()
+        r = simulate(core, u0, 0 * u0, None, dt, n, theta=0.005, rtol=rtol, probes=probes, point=0)
+        return 1e3 * (time.perf_counter() - t0) / n, r
 
-    def run(structure, n, rtol=1e-7, **newton):
-        t0, c0 = time.perf_counter(), time.process_time()
+    def run_steps(structure, n, rtol=1e-7, **newton):
+        t0 = time.perf_counter()
         r = integrate(structure, u0, 0 * u0, dt=dt, n_steps=n, state0=core.initial_state(), record_fields=False,
-                      scheme=energy_consistent(0.005), rtol=rtol, **newton)
-        return 1e3 * (time.perf_counter() - t0) / n, 1e3 * (time.process_time() - c0) / n, r
+                      scheme=energy_consistent(0.005), rtol=rtol, observe=lambda nm: float((probes @ nm.u)[0]),
+                      **newton)
+        return 1e3 * (time.perf_counter() - t0) / n, r
 
-    for st, _, *kw in variants.values():
-        run(st, 20, **(kw[0] if kw else {}))                          # compile / warm up
+    no_run = dataclasses.replace(s, run_mean=None)
+    variants = {
+        "compiled_run": lambda: run_simulate(n_steps),
+        "compiled_step": lambda: run_steps(no_run, n_steps // 2),
+        "python_newton_loop": lambda: run_steps(dataclasses.replace(s, step_mean=None, run_mean=None),
+                                                max(n_steps // 5, 400)),
+        "scipy_sparse_lu": lambda: run_steps(Structure(M=beam.M, internal=core.internal, energy=core.energy,
+                                                       internal_mean=core.internal_mean, solver=sparse_solver),
+                                             max(n_steps // 20, 200)),
+    }
+    run_simulate(20), run_steps(no_run, 20)                   # compile / warm up
     ms = {k: [] for k in variants}
     results = {}
     for _ in range(rounds):
-        for name, (st, n, *kw) in variants.items():
-            wall, cpu, r = run(st, n, **(kw[0] if kw else {}))
+        for name, fn in variants.items():
+            wall, r = fn()
             ms[name].append(wall)
             results[name] = r
-    r = results["compiled"]
-    n_newton = float(r.newton.mean())
+    r = results["compiled_run"]
+    n_newton = float(r["newton"].mean())
     count = core.factorisations                       # one more run to count factorisations
-    run(s, n_steps // 5)
+    run_simulate(n_steps // 5)
     n_factor = (core.factorisations - count) / (n_steps // 5)
     best = {k: min(v) for k, v in ms.items()}
-    # the analysis as a user runs it (recording the tip, energies, Newton counts) and the tight tolerance
-    t0 = time.perf_counter()
-    simulate(core, u0, 0 * u0, None, dt, n_steps, theta=0.005, rtol=1e-7, probes=probes)
-    sim_ms = 1e3 * (time.perf_counter() - t0) / n_steps
-    tight_ms, _, tight = run(s, max(n_steps // 5, 400), rtol=1e-9)
+    median = {k: float(np.median(v)) for k, v in ms.items()}
+    tight_ms, tight = run_simulate(max(n_steps // 5, 400), rtol=1e-9)
     # equivalent-linear curves, 30 amplitudes x 3 modes, same beam
     t0 = time.perf_counter()
     amplitude_curves(core, np.geomspace(1e-6, 5e-3, 30), modes=[1, 2, 3])
     el = time.perf_counter() - t0
     return {"elements": beam.n_elements, "dofs": beam.n, "core_points": int(core.w.size), "bandwidth": core.bw,
             "steps": n_steps, "rtol": 1e-7, "rounds": rounds,
-            "ms_per_step": best["compiled"], "ms_per_step_all_rounds": ms,
-            "ms_per_step_min": best, "newton_mean": n_newton,
-            "newton_mean_full_newton": float(results["compiled_full_newton"].newton.mean()),
-            "speedup_vs_full_newton": best["compiled_full_newton"] / best["compiled"],
-            "speedup_vs_python_newton_loop": best["python_newton_loop"] / best["compiled"],
-            "speedup_vs_sparse_lu": best["scipy_sparse_lu"] / best["compiled"],
-            "simulate_ms_per_step": sim_ms,
-            "rtol_1e-9": {"ms_per_step": tight_ms, "newton_mean": float(tight.newton.mean())},
-            "s_for_1e4_steps": 10.0 * best["compiled"],
+            "ms_per_step": best["compiled_run"], "ms_per_step_all_rounds": ms,
+            "ms_per_step_min": best, "ms_per_step_median": median, "newton_mean": n_newton,
+            "speedup_vs_compiled_step": median["compiled_step"] / median["compiled_run"],
+            "speedup_vs_python_newton_loop": median["python_newton_loop"] / median["compiled_run"],
+            "speedup_vs_sparse_lu": median["scipy_sparse_lu"] / median["compiled_run"],
+            "rtol_1e-9": {"ms_per_step": tight_ms, "newton_mean": float(tight["newton"].mean())},
+            "s_for_1e4_steps": 10.0 * best["compiled_run"],
             "factorisations_per_step": n_factor,
-            "breakdown_ms_per_step": _breakdown(core, u0, n_newton, n_factor, best["compiled"]),
-            "equivalent_linear_30x3_s": el, "balance_error": r.energy.balance_error}
+            "breakdown_ms_per_step": _breakdown(core, u0, n_newton, n_factor, best["compiled_run"]),
+            "equivalent_linear_30x3_s": el, "balance_error": r["newmark"].energy().balance_error}
 
 
 def plots(rows, steps, order, elements):

@@ -30,7 +30,7 @@ from scipy.sparse.csgraph import reverse_cuthill_mckee
 
 from beamdamp.newmark import Structure
 from beamdamp.nonlinear import kernels
-from beamdamp.nonlinear.kernels import assemble_band, band_cholesky, band_solve, csr_matvec, mean_stress
+from beamdamp.nonlinear.kernels import assemble_band, band_cholesky, band_matvec, band_solve, csr_matvec, mean_stress
 from constitutive.laws import DahlLaw, LawState, LinearElastic, PressureDahlLaw
 
 
@@ -87,13 +87,18 @@ class CoreBeam:
         self._law_args = self._compiled_law()
         if self._law_args is not None:            # what the compiled step reads, in its argument order
             csr = lambda A: (A.indptr, A.indices, A.data)
-            none = (np.zeros(0, np.int32), np.zeros(0, np.int32), np.zeros(0))
-            self._step_ops = (*csr(self.M.sparse), *csr(self._KfB.sparse), *csr(self.Bt.sparse),
-                              *(csr(self.C.sparse) if self.C is not None else none),
-                              *self._flat, self.P.indptr, self.P.indices, self.P.data, self.perm,
-                              np.ascontiguousarray(self.w.ravel()))
+            # gamma_q from u in the band ordering: B's rows with their entries in B's own order, so
+            # that the products (and hence the strains) are bit for bit those of ``gamma``; a Dahl
+            # point at a zero increment takes the two-sided tangent, at +-1 ulp a one-sided one
+            B = self.B.sparse
+            B_band = sp.csr_matrix((B.data, self.iperm[B.indices], B.indptr), shape=B.shape)
+            Bt_band = B_band.T.tocsr()
+            Bt_band.sort_indices()
+            band_C = np.zeros((0, self.bw + 1)) if self.band_C is None else self.band_C
+            self._step_ops = (self.band_M, self.band_Kf, band_C, *csr(B_band), *csr(Bt_band),
+                              self.P.indptr, self.P.indices, self.P.data, np.ascontiguousarray(self.w.ravel()))
             # its work arrays: factor, constant band part, (c_m, c_c it was built for, factorisation count)
-            self._newton_memory = (np.empty((self._n, self.bw + 1)), np.empty(self._flat[0].size), np.zeros(3))
+            self._newton_memory = (np.empty((self._n, self.bw + 1)), np.empty((self._n, self.bw + 1)), np.zeros(3))
 
     # ------------------------------------------------------------------ banded machinery
     def _build_band(self) -> None:
@@ -217,7 +222,11 @@ class CoreBeam:
         if last[0] is not None and last[2] is u_n:
             self._kfu_key, self._kfu = u_n, last[3]
         if self._kfu_key is not u_n:
-            self._kfu_key, self._kfu = u_n, self.Kf @ u_n
+            # the compiled step's own product (band, RCM ordering): a resumed run then repeats the
+            # uninterrupted one bit for bit
+            Kfu = np.empty(self._n)
+            band_matvec(self.band_Kf, np.ascontiguousarray(u_n, dtype=float)[self.perm], Kfu)
+            self._kfu_key, self._kfu = u_n, Kfu[self.iperm]
         return self._kfu
 
     def _committed(self, state):
@@ -250,8 +259,8 @@ class CoreBeam:
             return kernels.DAHL, np.array([law.G, 0.0, 1.0, 0.0, 1.0])
         return None
 
-    def step_mean(self, u_n, v_n, f_ext, f_next, state, dt, theta, rtol, etol, max_iter, reuse_rate, f_int_norm,
-                  M_norm):
+    def step_mean(self, u_n, v_n, f_ext, f_next, state, dt, theta, rtol, etol, max_iter, reuse_rate,
+                  f_int_norm, M_norm):
         """``newmark.Structure.step_mean``: one energy-consistent step, Newton loop compiled.
 
         Same equations and refactorisation rule as Newmark's Python loop around ``internal_mean``
@@ -259,12 +268,12 @@ class CoreBeam:
         Newton fails (the caller halves the step).
         """
         n, nq = self._n, self.w.size
+        p, ip = self.perm, self.iperm
         u, v, a, f, Kfu = (np.empty(n) for _ in range(5))
         g1, tau_D1, d_diss, psi1 = (np.empty(nq) for _ in range(4))
-        g0 = np.ascontiguousarray(state.gamma, dtype=float).ravel()
         it = kernels.energy_consistent_step(
-            *self._step_ops, *self._law_args, u_n, v_n, self._Kfu_of(u_n), 0.5 * (f_ext + f_next), g0,
-            np.ascontiguousarray(state.tau_D, dtype=float).ravel(), float(f_int_norm),
+            *self._step_ops, *self._law_args, u_n[p], v_n[p], self._Kfu_of(u_n)[p],
+            (0.5 * (f_ext + f_next))[p], *self._core_arrays(state), float(f_int_norm),
             float(dt), float(theta), float(rtol), float(etol), int(max_iter), float(reuse_rate), float(M_norm),
             u, v, a, f, g1, tau_D1, d_diss, psi1, Kfu, *self._newton_memory)
         if it == kernels.NOT_POSITIVE_DEFINITE:
@@ -273,8 +282,43 @@ class CoreBeam:
             return None
         shape = np.shape(state.gamma)
         trial = LawState(g1.reshape(shape), tau_D1.reshape(shape), state.dissipated + d_diss.reshape(shape))
+        u, Kfu = u[ip], Kfu[ip]
         self._last = (trial, psi1.reshape(shape), u, Kfu)
-        return u, v, a, f, trial, int(it)
+        return u, v[ip], a[ip], f[ip], trial, int(it)
+
+    @staticmethod
+    def _core_arrays(state):
+        """(gamma, tau_D) of a law state as flat float arrays (the compiled kernels' view)."""
+        return (np.ascontiguousarray(state.gamma, dtype=float).ravel(),
+                np.ascontiguousarray(state.tau_D, dtype=float).ravel())
+
+    def run_mean(self, committed: dict, dt, theta, n_steps, forces, point, rtol, etol, max_iter, reuse_rate,
+                 M_norm) -> dict:
+        """``newmark.Structure.run_mean``: up to n_steps energy-consistent steps in one call of
+        ``kernels.energy_consistent_run`` (see ``Newmark.advance``). A step whose Newton iterations
+        fail is left to the caller (``Newmark.step`` halves it or reports the error)."""
+        n = self._n
+        p, ip = self.perm, self.iperm
+        state = committed["state"]
+        shape = np.shape(state.gamma)
+        u, v, a, f, f_ext, Mv = (np.asarray(committed[k], dtype=float)[p] for k in ("u", "v", "a", "f_int", "f_ext", "Mv"))
+        Kfu = self._Kfu_of(committed["u"])[p]
+        g, tau_D = (x.copy() for x in self._core_arrays(state))
+        diss = np.array(state.dissipated, dtype=float).ravel()
+        acc = np.array(committed["acc"], dtype=float)
+        forces_band = np.ascontiguousarray(forces[:, p], dtype=float) if forces.shape[0] else np.zeros((0, n))
+        rec = {"u": np.empty((n_steps, n)), "gamma": np.zeros(n_steps), "tau": np.zeros(n_steps),
+               "energy": np.empty((n_steps, acc.size)), "newton": np.zeros(n_steps, dtype=np.int32)}
+        done, _ = kernels.energy_consistent_run(
+            *self._step_ops, *self._law_args, forces_band, float(dt), float(theta), float(rtol), float(etol),
+            int(max_iter), float(reuse_rate), float(M_norm), u, v, a, f, f_ext, Mv, Kfu, g, tau_D, diss, acc,
+            float(committed["dissipated0"]), ip, int(point), rec["u"], rec["gamma"], rec["tau"], rec["energy"],
+            rec["newton"], *self._newton_memory)
+        if done:
+            committed.update(u=u[ip], v=v[ip], a=a[ip], f_int=f[ip], f_ext=f_ext[ip], Mv=Mv[ip], acc=acc,
+                             state=LawState(g.reshape(shape), tau_D.reshape(shape), diss.reshape(shape)))
+            self._kfu_key, self._kfu = committed["u"], Kfu[ip]
+        return {k: x[:done] for k, x in rec.items()}
 
     @property
     def factorisations(self) -> int:
@@ -286,4 +330,5 @@ class CoreBeam:
         for the Dahl-family and linear laws)."""
         return Structure(M=self.M, C=self.C, internal=self.internal, energy=self.energy,
                          solver=self.solver, mass_solve=self.mass_solve, internal_mean=self.internal_mean,
-                         step_mean=None if self._law_args is None else self.step_mean)
+                         step_mean=None if self._law_args is None else self.step_mean,
+                         run_mean=None if self._law_args is None else self.run_mean)

@@ -5,12 +5,16 @@
   (the core part through a precomputed scatter matrix, so nothing sparse is built per iteration),
   in transposed upper band storage abt[j, u + i - j] = A[i, j] (i <= j), i.e. LAPACK's band
   layout once transposed;
-- ``band_cholesky`` / ``band_solve``: Cholesky factorisation and solve in that storage;
+- ``band_cholesky`` / ``band_solve`` / ``band_matvec``: Cholesky factorisation, solve and
+  symmetric product in that storage;
 - ``mean_stress``: the exact mean stress of each core point over its increment (one pass instead
   of a dozen NumPy temporaries per Newton iteration);
 - ``energy_consistent_step``: one whole Newton-solved step of the energy-consistent scheme for a
   Dahl-family (or linear) core, calling the law's own point kernels (constitutive.integrate), so a
-  step is one compiled call instead of ~25 calls and ~40 NumPy operations per iteration.
+  step is one compiled call instead of ~25 calls and ~40 NumPy operations per iteration;
+- ``energy_consistent_run``: many such steps with fixed dt and the energy accounts of
+  ``newmark.Newmark.step``, recording the displacement, one core point and the accounts per step
+  (no Python between steps).
 """
 
 from __future__ import annotations
@@ -18,9 +22,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, uint64
 
-from beamdamp.newmark import _INERTIA_ROUNDOFF, _ROUNDOFF
+from beamdamp.newmark import ENERGY_FIELDS, _INERTIA_ROUNDOFF, _ROUNDOFF
 from constitutive.integrate import _dahl_point, _pressure_dahl_point, _pressure_point_substeps
 
 
@@ -80,60 +84,98 @@ def mean_stress(g0, g1, tau0, tau1, G1, psi0, psi1, d_diss, rel, tau_m, tan_m):
 
 
 # ---------------------------------------------------------------------------------------------
-# banded Cholesky.  Hand-written because the Newton step below runs in one compiled function and
-# LAPACK (dpbtrf/dpbtrs) cannot be called from cached Numba code (a ctypes pointer disables the
-# cache).  Right-looking (outer-product) form: the trailing updates of a column are independent
-# of each other, which measured ~20 % faster than the dot-product form on the beam's band (u = 9).
-# Tested against scipy.linalg.solveh_banded.
+# symmetric band matrices in transposed upper band storage.  Cholesky hand-written because the
+# Newton step below runs in one compiled function and LAPACK (dpbtrf/dpbtrs) cannot be called from
+# cached Numba code (a ctypes pointer disables the cache).  The loops index a flat view with
+# unsigned integers: Numba then emits no negative-index wraparound, which measured 1.6x (Cholesky)
+# and 1.7x (solve, product) faster on the beam's band (n = 600, u = 9) than 2D signed indexing.
+# Tested against scipy.linalg.cholesky_banded / solveh_banded and a dense product.
+@njit(cache=True, inline="always")
+def _col(j, w, u):
+    """Flat index of abt[j, u - j] (add i for abt[j, u + i - j] = A[i, j])."""
+    return uint64(j) * uint64(w) + uint64(u) - uint64(j)
+
+
 @njit(cache=True)
 def band_cholesky(abt):
     """In-place Cholesky A = U^T U of a symmetric band matrix; 0, or j + 1 if pivot j is not > 0.
 
     ``abt`` (n, u + 1): transposed upper band storage abt[j, u + i - j] = A[i, j] (i <= j), which on
     return holds U in the same layout. A non-positive or non-finite pivot stops the factorisation.
+    Right-looking (outer-product) form: the trailing updates of a column are independent of each
+    other (~20 % faster than the dot-product form here).
     """
-    n, u = abt.shape[0], abt.shape[1] - 1
-    row = np.empty(u + 1)                  # row j of U right of the diagonal
+    n, w = abt.shape
+    u = w - 1
+    a = abt.reshape(-1)
+    row = np.empty(w)                      # row j of U right of the diagonal: row[l] = U[j, j + l]
     for j in range(n):
-        d = abt[j, u]
+        cj = _col(j, w, u)
+        d = a[cj + uint64(j)]
         if not d > 0.0:                    # also NaN
             return j + 1
         d = math.sqrt(d)
-        abt[j, u] = d
+        a[cj + uint64(j)] = d
         m = min(u, n - 1 - j)
         for l in range(1, m + 1):          # U[j, j + l] = A[j, j + l] / U[j, j]
-            x = abt[j + l, u - l] / d
-            abt[j + l, u - l] = x
-            row[l] = x
+            k = _col(j + l, w, u) + uint64(j)
+            x = a[k] / d
+            a[k] = x
+            row[uint64(l)] = x
         for l in range(1, m + 1):          # A[j + p, j + l] -= U[j, j + p] U[j, j + l], p <= l
-            x = row[l]
+            x = row[uint64(l)]
+            k = _col(j + l, w, u) + uint64(j)
             for p in range(1, l + 1):
-                abt[j + l, u + p - l] -= row[p] * x
+                a[k + uint64(p)] -= row[uint64(p)] * x
     return 0
 
 
 @njit(cache=True)
 def band_solve(abt, x):
     """Solve U^T U x = b in place (``x`` holds b on entry) with U from ``band_cholesky``."""
-    n, u = abt.shape[0], abt.shape[1] - 1
+    n, w = abt.shape
+    u = w - 1
+    a = abt.reshape(-1)
     for j in range(n):                      # U^T y = b: row j of abt is column j of U
+        cj = _col(j, w, u)
         s = x[j]
         for k in range(max(0, j - u), j):
-            s -= abt[j, u + k - j] * x[k]
-        x[j] = s / abt[j, u]
+            s -= a[cj + uint64(k)] * x[uint64(k)]
+        x[j] = s / a[cj + uint64(j)]
     for j in range(n - 1, -1, -1):          # U x = y, column by column
-        xj = x[j] / abt[j, u]
+        cj = _col(j, w, u)
+        xj = x[j] / a[cj + uint64(j)]
         x[j] = xj
         for i in range(max(0, j - u), j):
-            x[i] -= abt[j, u + i - j] * xj
+            x[uint64(i)] -= a[cj + uint64(i)] * xj
+
+
+@njit(cache=True)
+def band_matvec(abt, x, y):
+    """y = A x for the symmetric band matrix A in transposed upper band storage (y overwritten)."""
+    n, w = abt.shape
+    u = w - 1
+    a = abt.reshape(-1)
+    for j in range(n):
+        y[j] = 0.0
+    for j in range(n):                      # column j: A[i, j] for j - u <= i <= j, and its mirror
+        cj = _col(j, w, u)
+        xj = x[j]
+        s = a[cj + uint64(j)] * xj
+        for i in range(max(0, j - u), j):
+            aij = a[cj + uint64(i)]
+            s += aij * x[uint64(i)]
+            y[uint64(i)] += aij * xj
+        y[j] += s
 
 
 # ---------------------------------------------------------------------------------------------
-# one step of the energy-consistent scheme, Newton loop included: newmark._try_step_mean's
-# equations with CoreBeam.internal_mean's core, refactorisation rule included (the first
-# iteration of a step, then whenever a correction reduced the residual by less than reuse_rate);
-# tests/granular/test_kernels.py checks they agree.  A factor is never carried from one step to
-# the next: a resumed run must repeat an uninterrupted one bit for bit.
+# the energy-consistent scheme in compiled code: one step with its Newton loop, and a run of many
+# fixed steps with the energy accounts.  Same equations and refactorisation rule as newmark's
+# Python loop around CoreBeam.internal_mean (the first iteration of a step, then whenever a
+# correction reduced the residual by less than reuse_rate); tests/granular/test_kernels.py checks
+# they agree.  A factor is never carried from one step to the next: a resumed run must repeat an
+# uninterrupted one bit for bit.  All dof vectors here are in the band's (RCM) ordering.
 DAHL, PRESSURE_DAHL = 0, 1
 NOT_CONVERGED, NOT_POSITIVE_DEFINITE = -1, -2        # the step's failure codes
 # law parameter vectors ``lp``:  DAHL: (G_E, G_NL, G_D, c = mu_D P, n_D)
@@ -158,55 +200,69 @@ def _norm(x):
 
 
 @njit(cache=True)
-def energy_consistent_step(M_p, M_i, M_x, KfB_p, KfB_i, KfB_x, Bt_p, Bt_i, Bt_x, C_p, C_i, C_x,
-                           band_M, band_Kf, band_C, P_p, P_i, P_x, perm, w, family, lp,
-                           u_n, v_n, Kfu_n, f_mean, g0, tau_D0, f_int_n_norm,
+def energy_consistent_step(band_M, band_Kf, band_C, B_p, B_i, B_x, Bt_p, Bt_i, Bt_x, P_p, P_i, P_x, w,
+                           family, lp, u_n, v_n, Kfu_n, f_mean, g0, tau_D0, f_int_n_norm,
                            dt, theta, rtol, etol, max_iter, reuse_rate, M_norm,
                            u, v, a, f, g1, tau_D1, d_diss, psi1, Kfu, factor, base, key):
     """One Newton-solved step of ``newmark.energy_consistent(theta)`` for a CoreBeam.
 
-    Matrices in CSR (M, [K_faces; B_core], B_core^T, C: ``C_p`` of size 0 when there is none), the
-    band machinery of ``CoreBeam`` (band arrays flat, scatter matrix P, RCM ``perm``), core weights
-    ``w`` and law (``family``, ``lp``, see above); the committed step (u_n, v_n, K_faces u_n, the
-    core strains g0 and Dahl stresses tau_D0 at the points) and the mean external force.
+    Band matrices (n, u + 1) of M, K_faces and C (``band_C`` with 0 rows when there is none), B_core
+    and B_core^T in CSR (columns resp. rows in the band ordering), the band scatter matrix P, core
+    weights ``w`` and law (``family``, ``lp``, see above); the committed step (u_n, v_n, K_faces u_n,
+    the core strains g0 and Dahl stresses tau_D0) and the mean external force.
+
+    The kinematics are linear in the correction delta to the predictor u_n + dt v_n, so the
+    residual is r = b - A delta - B^T (w tau_mean) with A = c_m M + c_c C + K_faces/2 (the constant
+    part of the Newton matrix) and b fixed over the step: one band product per iteration instead
+    of three sparse ones. The relative tolerance refers to max(|f_mean|, |f_int| of the last
+    step), as in newmark's loop.
+
     Writes the accepted trial into u, v, a, f (mean internal force), g1, tau_D1, d_diss (this
     step's dissipation density), psi1 (free energy density), Kfu (K_faces u). Returns the Newton
     iterations (>= 0), NOT_CONVERGED if Newton did not converge in max_iter or met a non-finite
     residual, NOT_POSITIVE_DEFINITE if a Newton matrix is not positive definite.
-    Work arrays kept between calls: ``factor`` (n, u + 1), the Cholesky factor; ``base`` (flat
-    band), the constant part c_m M + c_c C + K_faces / 2 of the Newton matrix, rebuilt when the
-    time step or theta changes; ``key`` (3,): the (c_m, c_c) it was built for (c_m = 0: none)
-    and the number of factorisations so far (a counter for diagnostics).
+    Work arrays kept between calls: ``factor`` (n, u + 1), the Cholesky factor; ``base`` (n, u + 1),
+    A, rebuilt when the time step or theta changes; ``key`` (3,): the (c_m, c_c) it was built for
+    (c_m = 0: none) and the number of factorisations so far (a counter for diagnostics).
     """
     n, nq = u_n.size, w.size
     G_E, G_NL, G_D = lp[0], lp[1], lp[2]
-    has_C = C_p.size > 0
+    has_C = band_C.shape[0] > 0
     c_v = 1.0 / (dt * (0.5 + theta))
     c_m, c_c = c_v / dt, (0.5 * c_v if has_C else 0.0)
+    base_flat, factor_flat = base.reshape(-1), factor.reshape(-1)
     if key[0] != c_m or key[1] != c_c:     # a new time step: a new constant part
-        assemble_band(band_M, band_Kf, band_C, c_m, c_c, 0.5, P_p, P_i, P_x, np.zeros(nq), base)
+        assemble_band(band_M.reshape(-1), band_Kf.reshape(-1), band_C.reshape(-1), c_m, c_c, 0.5,
+                      P_p, P_i, P_x, np.zeros(nq), base_flat)
         key[0], key[1] = c_m, c_c
     tau0, psi0 = np.empty(nq), np.empty(nq)
     for q in range(nq):
         g = g0[q]
         tau0[q] = tau_D0[q] + (G_E + G_NL * g * g) * g
         psi0[q] = tau_D0[q] * tau_D0[q] * (0.5 / G_D) + g * g * (0.5 * G_E + 0.25 * G_NL * g * g)
-    step = dt * v_n
-    KB, Ma, r, Cv, du, x = np.empty(n + nq), np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    # the unknown is the correction delta to the predictor u_n + dt v_n (as in newmark's loop):
+    # v = v_n + c_v delta, a = c_m delta, and the residual f_mean - M a - f_mean,int - C (v + v_n)/2
+    # is r = b - A delta - B^T (w tau_mean) with b = f_mean - K_faces (u_n + dt v_n / 2) - C v_n
+    u_pred, b, Ad = np.empty(n), np.empty(n), np.empty(n)
+    band_matvec(band_Kf, v_n, Ad)                           # Ad as scratch for K_faces v_n
+    for i in range(n):
+        u_pred[i] = u_n[i] + dt * v_n[i]
+        b[i] = f_mean[i] - Kfu_n[i] - 0.5 * dt * Ad[i]
+    if has_C:
+        band_matvec(band_C, v_n, Ad)
+        for i in range(n):
+            b[i] -= Ad[i]
+    delta = np.zeros(n)
+    Btau, r, du = np.empty(n), np.empty(n), np.empty(n)
     tau_w, tan2 = np.empty(nq), np.empty(nq)
-    factor_flat = factor.reshape(-1)
-    floor = c_m * M_norm * (2.0 * dt * _norm(v_n)) * _INERTIA_ROUNDOFF     # as newmark's first iteration
-    fm_norm = _norm(f_mean)
+    floor = c_m * M_norm * (2.0 * dt * _norm(v_n)) * _INERTIA_ROUNDOFF     # as newmark's loop
+    scale = max(_norm(f_mean), f_int_n_norm, 1e-300)
     energy0 = 0.0
     r_prev = 0.0
     for it in range(1, max_iter + 1):
         for i in range(n):
-            u[i] = u_n[i] + step[i]
-            v[i] = c_v * (step[i] - dt * (0.5 - theta) * v_n[i])
-            a[i] = (v[i] - v_n[i]) / dt
-        csr_matvec(KfB_p, KfB_i, KfB_x, u, KB)
-        Kfu[:] = KB[:n]
-        g1[:] = KB[n:]
+            u[i] = u_pred[i] + delta[i]
+        csr_matvec(B_p, B_i, B_x, u, g1)
         for q in range(nq):
             g = g1[q]
             td, t, d = _core_point(family, lp, g0[q], tau_D0[q], g)
@@ -217,36 +273,117 @@ def energy_consistent_step(M_p, M_i, M_x, KfB_p, KfB_i, KfB_x, Bt_p, Bt_i, Bt_x,
                                     MEAN_REL)
             tan2[q] = 2.0 * tan_m
             tau_w[q] = w[q] * tm
-        csr_matvec(Bt_p, Bt_i, Bt_x, tau_w, f)
-        for i in range(n):
-            f[i] += 0.5 * (Kfu_n[i] + Kfu[i])
-        csr_matvec(M_p, M_i, M_x, a, Ma)
-        if has_C:
-            csr_matvec(C_p, C_i, C_x, v + v_n, Cv)
-        for i in range(n):
-            r[i] = f_mean[i] - Ma[i] - f[i] - (0.5 * Cv[i] if has_C else 0.0)
+        csr_matvec(Bt_p, Bt_i, Bt_x, tau_w, Btau)
+        if it == 1:                                         # delta = 0
+            for i in range(n):
+                r[i] = b[i] - Btau[i]
+        else:
+            band_matvec(base, delta, Ad)
+            for i in range(n):
+                r[i] = b[i] - Ad[i] - Btau[i]
         rnorm = _norm(r)
         if not math.isfinite(rnorm):
             return NOT_CONVERGED
-        scale = max(_norm(Ma), _norm(f), fm_norm, f_int_n_norm, 1e-300)
-        if rnorm <= _ROUNDOFF * scale + floor:
-            return it - 1
-        if rnorm <= rtol * scale and (it == 1 or abs(np.dot(du, r)) <= etol * energy0):
+        if rnorm <= _ROUNDOFF * scale + floor or (
+                rnorm <= rtol * scale and (it == 1 or abs(np.dot(du, r)) <= etol * energy0)):
+            for i in range(n):
+                v[i] = v_n[i] + c_v * delta[i]
+                a[i] = c_m * delta[i]
+            band_matvec(band_Kf, u, Kfu)
+            for i in range(n):
+                f[i] = 0.5 * (Kfu_n[i] + Kfu[i]) + Btau[i]
             return it - 1
         if it == 1 or rnorm > reuse_rate * r_prev:      # the Newton matrix at the current tangent
-            for k in range(base.size):
-                factor_flat[k] = base[k] + 0.5 * _core_band_entry(P_p, P_i, P_x, tan2, k)
+            for k in range(base_flat.size):
+                factor_flat[k] = base_flat[k] + 0.5 * _core_band_entry(P_p, P_i, P_x, tan2, k)
             if band_cholesky(factor) != 0:
                 return NOT_POSITIVE_DEFINITE
             key[2] += 1.0
         r_prev = rnorm
-        for k in range(n):
-            x[k] = r[perm[k]]
-        band_solve(factor, x)
-        for k in range(n):
-            du[perm[k]] = x[k]
+        du[:] = r
+        band_solve(factor, du)
         if it == 1:
             energy0 = abs(np.dot(du, r))
         for i in range(n):
-            step[i] += du[i]
+            delta[i] += du[i]
     return NOT_CONVERGED
+
+
+# positions of the energy accounts in a run's ``acc`` array (newmark.Energy's field order)
+WORK_IN, KINETIC, ELASTIC, DISSIPATED, VISCOUS, ALGORITHMIC = (
+    ENERGY_FIELDS.index(k) for k in ("work_in", "kinetic", "elastic", "dissipated", "viscous", "algorithmic"))
+
+
+@njit(cache=True)
+def energy_consistent_run(band_M, band_Kf, band_C, B_p, B_i, B_x, Bt_p, Bt_i, Bt_x, P_p, P_i, P_x, w,
+                          family, lp, forces, dt, theta, rtol, etol, max_iter, reuse_rate, M_norm,
+                          u, v, a, f, f_ext, Mv, Kfu, g, tau_D, diss, acc, dissipated0, iperm, point,
+                          u_rec, g_rec, tau_rec, acc_rec, newton_rec, factor, base, key):
+    """Up to m = newton_rec.size steps of ``energy_consistent_step`` with fixed dt, as Newmark.step.
+
+    ``forces`` (m, n): the external force at the end of each step (0 rows: no force). The committed
+    state (u, v, a, f mean internal force, f_ext, M v, K_faces u, core g, tau_D and accumulated
+    dissipation density ``diss``; band ordering) and the accounts ``acc`` (newmark.Energy's fields;
+    dissipated = w . diss - dissipated0) are advanced in place. After each step k: u_rec[k] = u in
+    the original ordering (u[iperm]), g_rec[k], tau_rec[k] = strain and stress of core point
+    ``point`` (if >= 0), acc_rec[k] = acc, newton_rec[k] = iterations.
+    Returns (steps done, 0) or, when step k failed, (k, its failure code) with the state of step k.
+    """
+    n, nq, m = u.size, w.size, newton_rec.size
+    has_C, has_f = band_C.shape[0] > 0, forces.shape[0] > 0
+    G_E, G_NL = lp[0], lp[1]
+    u1, v1, a1, f1, Kfu1 = np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    f_mean, Mv1, vm = np.empty(n), np.empty(n), np.empty(n)
+    g1, tau_D1, d_diss, psi1 = np.empty(nq), np.empty(nq), np.empty(nq), np.empty(nq)
+    f_next = np.zeros(n)
+    for k in range(m):
+        if has_f:
+            f_next[:] = forces[k]
+        for i in range(n):
+            f_mean[i] = 0.5 * (f_ext[i] + f_next[i])
+        it = energy_consistent_step(band_M, band_Kf, band_C, B_p, B_i, B_x, Bt_p, Bt_i, Bt_x, P_p, P_i, P_x, w,
+                                    family, lp, u, v, Kfu, f_mean, g, tau_D, _norm(f),
+                                    dt, theta, rtol, etol, max_iter, reuse_rate, M_norm,
+                                    u1, v1, a1, f1, g1, tau_D1, d_diss, psi1, Kfu1, factor, base, key)
+        if it < 0:
+            return k, it
+        # energy accounts, as Newmark.step
+        work, visc, alg = 0.0, 0.0, 0.0
+        for i in range(n):
+            work += (u1[i] - u[i]) * f_mean[i]
+        if has_C:
+            for i in range(n):
+                vm[i] = 0.5 * (v[i] + v1[i])
+            band_matvec(band_C, vm, Mv1)           # Mv1 as scratch for C (v + v1)/2
+            for i in range(n):
+                visc += (u1[i] - u[i]) * Mv1[i]
+        band_matvec(band_M, v1, Mv1)
+        if theta != 0.0:
+            for i in range(n):
+                alg += (v1[i] - v[i]) * (Mv1[i] - Mv[i])
+        kin, el, dis = 0.0, 0.0, 0.0
+        for i in range(n):
+            kin += v1[i] * Mv1[i]
+            el += u1[i] * Kfu1[i]
+        for q in range(nq):
+            diss[q] += d_diss[q]
+            el += 2.0 * w[q] * psi1[q]
+            dis += w[q] * diss[q]
+        acc[WORK_IN] += work
+        acc[VISCOUS] += visc
+        acc[ALGORITHMIC] += theta * alg
+        acc[KINETIC], acc[ELASTIC], acc[DISSIPATED] = 0.5 * kin, 0.5 * el, dis - dissipated0
+        # commit
+        for i in range(n):
+            u[i], v[i], a[i], f[i], f_ext[i], Mv[i], Kfu[i] = u1[i], v1[i], a1[i], f1[i], f_next[i], Mv1[i], Kfu1[i]
+        for q in range(nq):
+            g[q], tau_D[q] = g1[q], tau_D1[q]
+        for i in range(n):
+            u_rec[k, i] = u1[iperm[i]]
+        if point >= 0:
+            gp = g1[point]
+            g_rec[k] = gp
+            tau_rec[k] = tau_D1[point] + (G_E + G_NL * gp * gp) * gp
+        acc_rec[k, :] = acc
+        newton_rec[k] = it
+    return m, 0

@@ -45,6 +45,7 @@ from pathlib import Path
 
 import numpy as np
 
+from beamdamp.newmark import ENERGY_FIELDS
 from beamdamp.scene import Key, at_least, check_table, in_range, one_of, positive, register_analysis
 
 EXCITATION_KEYS = {
@@ -242,13 +243,14 @@ def forced_response(core, load, out_op, force: float, f_hz: float, periods: int 
 
 # ----------------------------------------------------------------------------- run
 _NM_FIELDS = ("t", "u", "v", "a", "f_ext", "f_int", "dissipated0", "n_newton_total", "n_substeps")
-_ACC_FIELDS = ("work_in", "kinetic", "elastic", "dissipated", "viscous", "algorithmic")
+# the longest run of steps in one compiled call: the progress bar and the CSV advance per chunk
+CHUNK_STEPS = 500
 
 
 def save_checkpoint(path, nm, j: int, dt: float, n_steps: int, arrays: dict) -> None:
     """Everything needed to continue a run after step j (npz, written atomically)."""
     data = {f"nm_{k}": np.asarray(getattr(nm, k)) for k in _NM_FIELDS}
-    data.update({f"acc_{k}": np.asarray(getattr(nm.acc, k)) for k in _ACC_FIELDS})
+    data.update({f"acc_{k}": np.asarray(getattr(nm.acc, k)) for k in ENERGY_FIELDS})
     data.update({f"state_{k}": np.asarray(v) for k, v in nm.state._asdict().items()})
     data.update({f"rec_{k}": v[: j + 1] if k != "newton" else v[:j] for k, v in arrays.items()})
     data.update(step=np.asarray(j), dt=np.asarray(dt), n_steps=np.asarray(n_steps))
@@ -268,7 +270,7 @@ def load_checkpoint(path, nm, dt: float, n_steps: int, arrays: dict) -> tuple[in
         for k in _NM_FIELDS:
             v = data[f"nm_{k}"]
             setattr(nm, k, v.copy() if v.ndim else v.item())
-        for k in _ACC_FIELDS:
+        for k in ENERGY_FIELDS:
             setattr(nm.acc, k, float(data[f"acc_{k}"]))
         # M v of the restored velocity: the energy-consistent scheme books theta dv.M dv from it
         # (the same product as an uninterrupted run's, so the accounts repeat bit for bit)
@@ -296,6 +298,9 @@ def simulate(core, u0, v0, force, dt: float, n_steps: int, alpha: float = -0.05,
     ``error_tol``: adaptive sub-stepping on the Zienkiewicz-Xie local error estimate (newmark).
     Returns dict of arrays t, w (n_rec, k), energies, gamma_point, tau_point, newton, the final
     Newmark, wall time and the step the run started from.
+    The energy-consistent scheme with fixed steps on a Dahl-family or linear core runs in compiled
+    chunks of steps (``Newmark.advance``, chunks end at frames and checkpoints); other cases, and
+    a step that needs halving, step by step.
     """
     from beamdamp.newmark import Newmark, energy_consistent, hht
 
@@ -329,7 +334,7 @@ def simulate(core, u0, v0, force, dt: float, n_steps: int, alpha: float = -0.05,
         for j in range(j0):             # the rows of the run resumed from
             writer.writerow(row(j))
 
-    def record(j):
+    def fill(j):                        # row j of the histories from the current state
         T[j] = nm.t
         if k:
             Wt[j] = probes @ nm.u
@@ -338,12 +343,38 @@ def simulate(core, u0, v0, force, dt: float, n_steps: int, alpha: float = -0.05,
         if point is not None:
             gp[j] = nm.state.gamma[point]
             tp[j] = tau_fn(nm.state)
+
+    def emit(j):                        # row j (filled) to the CSV; a frame if j is the current step
         if writer is not None:
             writer.writerow(row(j))
             if j % 1000 == 0:
                 handle.flush()
         if j in frame_steps and on_frame is not None:
             on_frame(j, nm.t, nm.u, nm.state)
+
+    # the compiled path runs chunks of steps that end at every frame and checkpoint
+    marks = set(frame_steps) | {n_steps}
+    if checkpoint is not None and checkpoint_every:
+        marks |= set(range(checkpoint_every, n_steps, checkpoint_every))
+    marks = np.array(sorted(marks))
+    energy_columns = [ENERGY_FIELDS.index(x) for x in ("work_in", "kinetic", "elastic", "dissipated", "algorithmic")]
+
+    def compiled_chunk(j):
+        """Steps j+1 .. (the next mark, at most CHUNK_STEPS on) in one compiled call; steps done."""
+        stop = min(int(marks[np.searchsorted(marks, j, side="right")]), j + CHUNK_STEPS)
+        rec = nm.advance(dt, stop - j, point=-1 if point is None else point)
+        d = rec["newton"].size
+        rows = slice(j + 1, j + 1 + d)
+        T[rows] = rec["t"]
+        if k:
+            Wt[rows] = (probes @ rec["u"].T).T
+        E[rows] = rec["energy"][:, energy_columns]
+        if point is not None:
+            gp[rows], tp[rows] = rec["gamma"], rec["tau"]
+        newton[j:j + d] = rec["newton"]
+        for jj in range(j + 1, j + 1 + d):
+            emit(jj)
+        return d, stop
 
     bar = None
     if progress:
@@ -352,15 +383,25 @@ def simulate(core, u0, v0, force, dt: float, n_steps: int, alpha: float = -0.05,
         bar = tqdm(total=n_steps, initial=j0, unit="step", desc="transient", leave=False, mininterval=0.5)
     t0 = time.perf_counter()
     try:
-        record(j0)
-        for j in range(j0, n_steps):
-            newton[j] = nm.step(dt)
-            record(j + 1)
-            if checkpoint is not None and checkpoint_every and (j + 1) % checkpoint_every == 0:
+        fill(j0)
+        emit(j0)
+        j = j0
+        while j < n_steps:
+            j_before = j
+            stop = j + 1
+            if nm.compiled:
+                d, stop = compiled_chunk(j)
+                j += d
+            if j < stop:                # no compiled path, or a step that needs halving
+                newton[j] = nm.step(dt)
+                fill(j + 1)
+                emit(j + 1)
+                j += 1
+            if checkpoint is not None and checkpoint_every and j % checkpoint_every == 0:
                 handle is not None and handle.flush()
-                save_checkpoint(checkpoint, nm, j + 1, dt, n_steps, arrays)
+                save_checkpoint(checkpoint, nm, j, dt, n_steps, arrays)
             if bar is not None:
-                bar.update(1)
+                bar.update(j - j_before)
         if checkpoint is not None:
             save_checkpoint(checkpoint, nm, n_steps, dt, n_steps, arrays)
     finally:
@@ -381,11 +422,10 @@ def _point_stress(core, point):
     law = core.law
 
     def tau(state):
+        if not hasattr(law, "G_E"):     # any other law: its stress at the committed strain
+            return float(np.ravel(law.update(state, state.gamma, check=False)[0])[point])
         g = state.gamma[point]
-        tau_D = getattr(state, "tau_D", None)
-        if tau_D is None:
-            return float(law.update(law.initial_state(1), np.array([g]))[0][0])
-        return float(tau_D[point] + (getattr(law, "G_E", 0.0) + getattr(law, "G_NL", 0.0) * g * g) * g)
+        return float(state.tau_D[point] + (law.G_E + getattr(law, "G_NL", 0.0) * g * g) * g)
 
     return tau
 

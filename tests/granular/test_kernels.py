@@ -224,3 +224,81 @@ def test_compiled_step_rebuilds_its_constant_matrix_for_a_new_time_step():
         ref = integrate(fresh.structure(), u0, 0 * u0, dt, 30, state0=fresh.initial_state(),
                         scheme=energy_consistent(th))
         assert np.array_equal(got.u, ref.u)
+
+
+def _pair(core, u0, v0, force, theta, **newton):
+    from beamdamp.newmark import Newmark, energy_consistent
+
+    return [Newmark(core.structure(), u0, v0, state0=core.initial_state(), force=force,
+                    scheme=energy_consistent(theta), **newton) for _ in range(2)]
+
+
+@pytest.mark.parametrize("law, damped, forced", [
+    (DahlLaw(G_E=2e6, G_D=8e6, mu_D=0.25, P=3e4, n_D=0.6, G_NL=5e9), True, True),
+    (PressureDahlLaw(G_E=2e6, G_D=8e6, mu_D=0.25, P0=3e4, R=1e10), False, False),
+    (LinearElastic(G=5e6), True, True),
+], ids=["dahl-nD-GNL-viscous-forced", "pressure-dahl-free", "linear-viscous-forced"])
+def test_compiled_run_is_step_by_step(law, damped, forced):
+    # Newmark.advance (many steps in one compiled call, energy accounts included) against the
+    # same number of Newmark.step calls: states, accounts and the records of every step
+    from beamdamp.nonlinear.transient import linear_shape
+
+    beam = cantilever(n_elements=12)
+    core = CoreBeam(beam, law, C=(2e-2 * beam.M if damped else None))
+    shape, f = linear_shape(beam, law, 1)
+    load = beam.point_force(beam.reference_point)
+    force = (lambda t: 5.0 * np.sin(2 * np.pi * f * t) * load) if forced else None
+    u0 = 0 * shape if forced else 3e-3 * shape / np.max(np.abs(shape))
+    dt, n, point = 1.0 / (60 * f), 90, int(np.argmax(np.abs(core.gamma(shape))))
+    run, ref = _pair(core, u0, 0 * u0, force, 0.01)
+    assert run.compiled
+    rec = run.advance(dt, 40, point=point)
+    rec2 = run.advance(dt, n - 40, point=point)             # a second chunk continues the first
+    rec = {k: np.concatenate([rec[k], rec2[k]]) for k in rec}
+    steps = [ref.step(dt) for _ in range(n)]
+    assert rec["newton"].tolist() == steps if not isinstance(law, LinearElastic) else max(steps) <= 2
+    scale = np.max(np.abs(rec["u"]))
+    assert np.max(np.abs(run.u - ref.u)) <= 1e-9 * scale
+    assert np.max(np.abs(run.state.tau_D - ref.state.tau_D)) <= 1e-9 * max(np.max(np.abs(ref.state.tau_D)), 1.0)
+    assert run.t == ref.t
+    e, e_ref = run.energy(), ref.energy()
+    for k in ("work_in", "kinetic", "elastic", "dissipated", "viscous", "algorithmic"):
+        assert abs(getattr(e, k) - getattr(e_ref, k)) <= 1e-9 * e_ref.work_in, k
+    assert e.balance_error <= 1e-10
+    assert np.allclose(rec["energy"][-1], [getattr(e, k) for k in
+                       ("work_in", "kinetic", "elastic", "dissipated", "viscous", "algorithmic")], rtol=0, atol=0)
+    tau_ref = ref.state.tau_D[point] + (getattr(law, "G_E", getattr(law, "G", 0.0))
+                                        + getattr(law, "G_NL", 0.0) * ref.state.gamma[point] ** 2) * ref.state.gamma[point]
+    assert rec["gamma"][-1] == pytest.approx(ref.state.gamma[point], rel=1e-9)
+    assert rec["tau"][-1] == pytest.approx(tau_ref, rel=1e-8)
+    assert rec["t"][-1] == run.t and rec["u"].shape == (n, beam.n)
+    if damped:
+        assert e.viscous > 0.0
+    if forced:
+        assert e.work_in > 0.0
+
+
+def test_compiled_run_hands_a_failing_step_back():
+    # a step that Newton cannot do within max_iter: advance stops before it with the state of the
+    # last good step; step() then halves it, as the step-by-step run does
+    from beamdamp.nonlinear.transient import linear_shape
+
+    beam = cantilever(n_elements=12)
+    core = CoreBeam(beam, DahlLaw(G_E=2e6, G_D=8e6, mu_D=0.25, P=3e4))
+    shape, f = linear_shape(beam, core.law, 1)
+    u0 = 3e-3 * shape / np.max(np.abs(shape))
+    dt = 1.0 / (60 * f)
+    run, ref = _pair(core, u0, 0 * u0, None, 0.01, max_iter=6)
+    ref_iters = [ref.step(dt) for _ in range(30)]
+    done, iters = 0, []
+    while done < 30:
+        rec = run.advance(dt, 30 - done)
+        iters += rec["newton"].tolist()
+        done += rec["newton"].size
+        if done < 30:
+            iters.append(run.step(dt))
+            done += 1
+    assert ref.n_substeps > 0 and run.n_substeps == ref.n_substeps
+    assert iters == ref_iters
+    assert np.max(np.abs(run.u - ref.u)) <= 1e-9 * np.max(np.abs(ref.u))
+    assert abs(run.energy().dissipated - ref.energy().dissipated) <= 1e-9 * ref.energy().work_in

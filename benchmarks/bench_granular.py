@@ -182,11 +182,11 @@ def _piece_timers():
             K.band_matvec(base, u, Ad)
 
     @njit
-    def factor(base, P, tan2, ab, m):
+    def factor(base, S, tan2, ab, m):
         flat, bflat = ab.reshape(-1), base.reshape(-1)
         for _ in range(m):
-            for k in range(bflat.size):
-                flat[k] = bflat[k] + 0.5 * K._core_band_entry(P[0], P[1], P[2], tan2, k)
+            flat[:] = bflat
+            K.add_core_band(S[0], S[1], S[2], S[3], S[4], 0.5, tan2, flat)
             K.band_cholesky(ab)
 
     @njit
@@ -208,7 +208,6 @@ def _breakdown(core, u0, n_newton, n_factor, total_ms):
     """ms per step of each piece of the compiled step, times its count per step; the rest is the
     run kernel's own loops (kinematics, energy accounts, records) and Python between chunks."""
     residual, factor, solve, per_step = _piece_timers()
-    csr = lambda A: (A.indptr, A.indices, A.data)
     n, nq = core._n, core.w.size
     family, lp = core._compiled_law()
     ops = core._step_ops
@@ -217,7 +216,7 @@ def _breakdown(core, u0, n_newton, n_factor, total_ms):
     g0 = core.B @ u0
     base = core.band(np.zeros(nq), 4e9, 0.0, 0.5)
     args_r = (B, Bt, base, u, np.empty(nq), np.empty(nq), np.empty(n), np.empty(n), family, lp, 0.9 * g0, np.zeros(nq))
-    args_f = (base, csr(core.P), np.full(nq, 1e6), base.copy())
+    args_f = (base, core.scatter, np.full(nq, 1e6), base.copy())
     ab = core.band(np.full(nq, 1e6), 4e9, 0.0, 0.5)
     from beamdamp.nonlinear.kernels import band_cholesky
 

@@ -10,9 +10,9 @@ energy), dissipated = sum_q w_core D_q (its accumulated dissipation density).
 
 The Newton matrix c_m M + c_c C + c_k K_t is symmetric positive definite (the Dahl tangent is >= 0
 and the mass is definite), so each Newton step is one banded Cholesky solve (``kernels``)
-in a reverse Cuthill-McKee ordering; the band is assembled in one Numba pass whose core part is the
-product ``P @ G_t`` with P (quadrature weights included) precomputed, so no sparse matrix is built
-per iteration.
+in a reverse Cuthill-McKee ordering; the band is assembled in Numba, its core part element by
+element from precomputed products w_q B_qi B_qj (``kernels.add_core_band``), so no sparse matrix is
+built per iteration.
 
 Example::
 
@@ -96,7 +96,7 @@ class CoreBeam:
             Bt_band.sort_indices()
             band_C = np.zeros((0, self.bw + 1)) if self.band_C is None else self.band_C
             self._step_ops = (self.band_M, self.band_Kf, band_C, *csr(B_band), *csr(Bt_band),
-                              self.P.indptr, self.P.indices, self.P.data, np.ascontiguousarray(self.w.ravel()))
+                              *self.scatter, np.ascontiguousarray(self.w.ravel()))
             # its work arrays: factor, constant band part, (c_m, c_c it was built for, factorisation count)
             self._newton_memory = (np.empty((self._n, self.bw + 1)), np.empty((self._n, self.bw + 1)), np.zeros(3))
 
@@ -129,10 +129,41 @@ class CoreBeam:
             cols.append(np.full(keep.sum(), q))
         P = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
                           shape=((u + 1) * n, Bp.shape[0]))
-        self.P = (P @ sp.diags(self.w)).tocsr()        # the weights folded in: P G_t is the band
-        self.P.sort_indices()
+        # the weights folded in: (P @ G).reshape(band) is the core's band for any (also complex) G;
+        # the real kernels use its element groups (add_core_band)
+        self.P = (P @ sp.diags(self.w)).tocsr()
+        self.scatter = self._scatter_groups(self.P)
         self._flat = (self.band_M.ravel(), self.band_Kf.ravel(),
                       np.zeros(0) if self.band_C is None else self.band_C.ravel())   # read only if c_c != 0
+
+    @staticmethod
+    def _scatter_groups(P):
+        """``kernels.add_core_band``'s groups from P (CSC: band entries x core points, P G_t = the
+        core's band): runs of consecutive points whose band entries all lie in the largest one's
+        (an element's points; a point where a shape function's derivative vanishes has fewer)."""
+        P = P.tocsc()
+        P.sort_indices()
+        nq = P.shape[1]
+        cols = [P.indices[P.indptr[q]:P.indptr[q + 1]] for q in range(nq)]
+        group_ptr, entry_ptr, coef_ptr, index, coef = [0], [0], [0], [], []
+        q = 0
+        while q < nq:
+            union, m = cols[q], 1
+            while q + m < nq:
+                grown = np.union1d(union, cols[q + m])
+                if grown.size > max(union.size, cols[q + m].size):
+                    break
+                union, m = grown, m + 1
+            block = P[union][:, q:q + m].toarray()   # (entries, points), zeros where a point has none
+            index.append(union)
+            coef.append(block.ravel())              # [entry, point] row-major
+            q += m
+            group_ptr.append(q)
+            entry_ptr.append(entry_ptr[-1] + union.size)
+            coef_ptr.append(coef_ptr[-1] + block.size)
+        as_int = lambda x: np.asarray(x, dtype=np.int64)
+        return (as_int(group_ptr), as_int(entry_ptr), as_int(coef_ptr),
+                as_int(np.concatenate(index)), np.concatenate(coef).astype(float))
 
     def _to_band(self, A) -> np.ndarray:
         """Transposed upper band storage abt[j, u + i - j] = A[i, j] (i <= j), RCM ordering."""
@@ -148,8 +179,7 @@ class CoreBeam:
         bM, bKf, bC = self._flat
         out = np.empty(bM.size)
         assemble_band(bM, bKf, bC, float(c_m), float(c_c) if self.band_C is not None else 0.0, float(c_k),
-                      self.P.indptr, self.P.indices, self.P.data,
-                      np.ascontiguousarray(tangent_q, dtype=float), out)
+                      *self.scatter, np.ascontiguousarray(tangent_q, dtype=float), out)
         return out.reshape(self.band_M.shape)
 
     def solver(self, M, C, tangent_q, c_m: float, c_c: float, c_k: float):

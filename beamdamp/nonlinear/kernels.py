@@ -1,8 +1,8 @@
 """Numba kernels of the nonlinear-core time stepping (serial: the systems are small).
 
 - ``csr_matvec``: y = A x for a CSR matrix (scipy's wrapper costs ~15 us a call);
-- ``assemble_band``: the band of c_m M + c_c C + c_k (K_faces + B^T diag(w G_t) B) in one pass
-  (the core part through a precomputed scatter matrix, so nothing sparse is built per iteration),
+- ``assemble_band`` / ``add_core_band``: the band of c_m M + c_c C + c_k (K_faces + B^T diag(w G_t) B)
+  (the core part element by element from precomputed weights, so nothing sparse is built per iteration),
   in transposed upper band storage abt[j, u + i - j] = A[i, j] (i <= j), i.e. LAPACK's band
   layout once transposed;
 - ``band_cholesky`` / ``band_solve`` / ``band_matvec``: Cholesky factorisation, solve and
@@ -34,32 +34,47 @@ def csr_matvec(indptr, indices, data, x, y):
     n = indptr.size - 1
     for i in range(n):
         s = 0.0
-        for k in range(indptr[i], indptr[i + 1]):
-            s += data[k] * x[indices[k]]
+        for k in range(uint64(indptr[i]), uint64(indptr[i + 1])):
+            s += data[k] * x[uint64(indices[k])]
         y[i] = s
 
 
-@njit(cache=True, inline="always")
-def _core_band_entry(P_indptr, P_indices, P_data, tangent_q, r):
-    """Entry r of the core part P tangent_q of the band (P: CoreBeam's scatter matrix)."""
-    s = 0.0
-    for k in range(P_indptr[r], P_indptr[r + 1]):
-        s += P_data[k] * tangent_q[P_indices[k]]
-    return s
+@njit(cache=True)
+def add_core_band(group_ptr, entry_ptr, coef_ptr, entry_index, coef, c_k, tangent_q, out):
+    """out[band entries] += c_k (band of B^T diag(w tangent_q) B), from CoreBeam's scatter groups.
+
+    Group g holds the consecutive core points q = group_ptr[g] .. group_ptr[g+1] - 1, which share
+    one set of band entries (the points of one element): entry e of the group (flat band index
+    ``entry_index[e]``) receives sum_j coef[coef_ptr[g] + (e - entry_ptr[g]) m + j] tangent_q[q_j],
+    with the weights w B_qi B_qj in ``coef``. One pass over ~45 entries per element instead of a
+    sparse product per band entry (measured 3-4x faster on the beam's band).
+    """
+    for g in range(group_ptr.size - 1):
+        q0 = uint64(group_ptr[g])
+        m = uint64(group_ptr[g + 1]) - q0
+        c = uint64(coef_ptr[g])
+        for e in range(uint64(entry_ptr[g]), uint64(entry_ptr[g + 1])):
+            s = 0.0
+            for j in range(m):
+                s += coef[c + j] * tangent_q[q0 + j]
+            c += m
+            out[uint64(entry_index[e])] += c_k * s
 
 
 @njit(cache=True)
-def assemble_band(band_M, band_Kf, band_C, c_m, c_c, c_k, P_indptr, P_indices, P_data, tangent_q, out):
-    """out = c_m band_M + c_c band_C + c_k (band_Kf + P tangent_q), all flat band arrays.
+def assemble_band(band_M, band_Kf, band_C, c_m, c_c, c_k, group_ptr, entry_ptr, coef_ptr, entry_index, coef,
+                  tangent_q, out):
+    """out = c_m band_M + c_c band_C + c_k (band_Kf + band of B^T diag(w tangent_q) B), flat band arrays.
 
-    P (CSR, one row per band entry, one column per core point) already carries the quadrature
-    weights, so P tangent_q is the band of B^T diag(w G_t) B. ``band_C`` is ignored when c_c = 0.
+    The core part through ``add_core_band`` (CoreBeam's scatter groups, weights included).
+    ``band_C`` is ignored when c_c = 0.
     """
     for r in range(out.size):
-        v = c_m * band_M[r] + c_k * (band_Kf[r] + _core_band_entry(P_indptr, P_indices, P_data, tangent_q, r))
+        v = c_m * band_M[r] + c_k * band_Kf[r]
         if c_c != 0.0:
             v += c_c * band_C[r]
         out[r] = v
+    add_core_band(group_ptr, entry_ptr, coef_ptr, entry_index, coef, c_k, tangent_q, out)
 
 
 @njit(cache=True, inline="always")
@@ -88,7 +103,8 @@ def mean_stress(g0, g1, tau0, tau1, G1, psi0, psi1, d_diss, rel, tau_m, tan_m):
 # Newton step below runs in one compiled function and LAPACK (dpbtrf/dpbtrs) cannot be called from
 # cached Numba code (a ctypes pointer disables the cache).  The loops index a flat view with
 # unsigned integers: Numba then emits no negative-index wraparound, which measured 1.6x (Cholesky)
-# and 1.7x (solve, product) faster on the beam's band (n = 600, u = 9) than 2D signed indexing.
+# and 1.7x (solve, product) faster on the beam's band (n = 600, u = 9) than 2D signed indexing
+# (the same cast gives 2x in csr_matvec and add_core_band, whose indices are loaded from arrays).
 # Tested against scipy.linalg.cholesky_banded / solveh_banded and a dense product.
 @njit(cache=True, inline="always")
 def _col(j, w, u):
@@ -200,15 +216,15 @@ def _norm(x):
 
 
 @njit(cache=True)
-def energy_consistent_step(band_M, band_Kf, band_C, B_p, B_i, B_x, Bt_p, Bt_i, Bt_x, P_p, P_i, P_x, w,
+def energy_consistent_step(band_M, band_Kf, band_C, B_p, B_i, B_x, Bt_p, Bt_i, Bt_x, S_g, S_e, S_c, S_i, S_x, w,
                            family, lp, u_n, v_n, Kfu_n, f_mean, g0, tau_D0, f_int_n_norm,
                            dt, theta, rtol, etol, max_iter, reuse_rate, M_norm,
                            u, v, a, f, g1, tau_D1, d_diss, psi1, Kfu, factor, base, key):
     """One Newton-solved step of ``newmark.energy_consistent(theta)`` for a CoreBeam.
 
     Band matrices (n, u + 1) of M, K_faces and C (``band_C`` with 0 rows when there is none), B_core
-    and B_core^T in CSR (columns resp. rows in the band ordering), the band scatter matrix P, core
-    weights ``w`` and law (``family``, ``lp``, see above); the committed step (u_n, v_n, K_faces u_n,
+    and B_core^T in CSR (columns resp. rows in the band ordering), the core's band scatter groups
+    ``S_*`` (``add_core_band``), core weights ``w`` and law (``family``, ``lp``, see above); the committed step (u_n, v_n, K_faces u_n,
     the core strains g0 and Dahl stresses tau_D0) and the mean external force.
 
     The kinematics are linear in the correction delta to the predictor u_n + dt v_n, so the
@@ -233,7 +249,7 @@ def energy_consistent_step(band_M, band_Kf, band_C, B_p, B_i, B_x, Bt_p, Bt_i, B
     base_flat, factor_flat = base.reshape(-1), factor.reshape(-1)
     if key[0] != c_m or key[1] != c_c:     # a new time step: a new constant part
         assemble_band(band_M.reshape(-1), band_Kf.reshape(-1), band_C.reshape(-1), c_m, c_c, 0.5,
-                      P_p, P_i, P_x, np.zeros(nq), base_flat)
+                      S_g, S_e, S_c, S_i, S_x, np.zeros(nq), base_flat)
         key[0], key[1] = c_m, c_c
     tau0, psi0 = np.empty(nq), np.empty(nq)
     for q in range(nq):
@@ -294,8 +310,8 @@ def energy_consistent_step(band_M, band_Kf, band_C, B_p, B_i, B_x, Bt_p, Bt_i, B
                 f[i] = 0.5 * (Kfu_n[i] + Kfu[i]) + Btau[i]
             return it - 1
         if it == 1 or rnorm > reuse_rate * r_prev:      # the Newton matrix at the current tangent
-            for k in range(base_flat.size):
-                factor_flat[k] = base_flat[k] + 0.5 * _core_band_entry(P_p, P_i, P_x, tan2, k)
+            factor_flat[:] = base_flat
+            add_core_band(S_g, S_e, S_c, S_i, S_x, 0.5, tan2, factor_flat)
             if band_cholesky(factor) != 0:
                 return NOT_POSITIVE_DEFINITE
             key[2] += 1.0
@@ -315,7 +331,7 @@ WORK_IN, KINETIC, ELASTIC, DISSIPATED, VISCOUS, ALGORITHMIC = (
 
 
 @njit(cache=True)
-def energy_consistent_run(band_M, band_Kf, band_C, B_p, B_i, B_x, Bt_p, Bt_i, Bt_x, P_p, P_i, P_x, w,
+def energy_consistent_run(band_M, band_Kf, band_C, B_p, B_i, B_x, Bt_p, Bt_i, Bt_x, S_g, S_e, S_c, S_i, S_x, w,
                           family, lp, forces, dt, theta, rtol, etol, max_iter, reuse_rate, M_norm,
                           u, v, a, f, f_ext, Mv, Kfu, g, tau_D, diss, acc, dissipated0, iperm, point,
                           u_rec, g_rec, tau_rec, acc_rec, newton_rec, factor, base, key):
@@ -341,7 +357,7 @@ def energy_consistent_run(band_M, band_Kf, band_C, B_p, B_i, B_x, Bt_p, Bt_i, Bt
             f_next[:] = forces[k]
         for i in range(n):
             f_mean[i] = 0.5 * (f_ext[i] + f_next[i])
-        it = energy_consistent_step(band_M, band_Kf, band_C, B_p, B_i, B_x, Bt_p, Bt_i, Bt_x, P_p, P_i, P_x, w,
+        it = energy_consistent_step(band_M, band_Kf, band_C, B_p, B_i, B_x, Bt_p, Bt_i, Bt_x, S_g, S_e, S_c, S_i, S_x, w,
                                     family, lp, u, v, Kfu, f_mean, g, tau_D, _norm(f),
                                     dt, theta, rtol, etol, max_iter, reuse_rate, M_norm,
                                     u1, v1, a1, f1, g1, tau_D1, d_diss, psi1, Kfu1, factor, base, key)
@@ -379,7 +395,7 @@ def energy_consistent_run(band_M, band_Kf, band_C, B_p, B_i, B_x, Bt_p, Bt_i, Bt
         for q in range(nq):
             g[q], tau_D[q] = g1[q], tau_D1[q]
         for i in range(n):
-            u_rec[k, i] = u1[iperm[i]]
+            u_rec[k, i] = u1[uint64(iperm[i])]
         if point >= 0:
             gp = g1[point]
             g_rec[k] = gp

@@ -30,20 +30,7 @@ import math
 import numpy as np
 import scipy.linalg as sla
 
-
-def _general_band_index(n: int, u: int):
-    """Index maps from transposed symmetric upper storage abt (n, u+1) to LAPACK general band
-    storage ab (2u+1, n), ab[u + i - j, j] = A[i, j]."""
-    rows, cols, src_r, src_c = [], [], [], []
-    for d in range(0, u + 1):          # upper part, i = j - d
-        j = np.arange(d, n)
-        rows.append(np.full(j.size, u - d)); cols.append(j)
-        src_r.append(j); src_c.append(np.full(j.size, u - d))
-    for d in range(1, u + 1):          # lower part, i = j + d: A[i, j] = A[j, i] = abt[i, u - d]
-        j = np.arange(0, n - d)
-        rows.append(np.full(j.size, u + d)); cols.append(j)
-        src_r.append(j + d); src_c.append(np.full(j.size, u - d))
-    return (np.concatenate(rows), np.concatenate(cols)), (np.concatenate(src_r), np.concatenate(src_c))
+from beamdamp.nonlinear.kernels import assemble_band, general_band
 
 
 class _ComplexBand:
@@ -51,16 +38,17 @@ class _ComplexBand:
 
     def __init__(self, core):
         self.core = core
-        n, u = core.band_M.shape[0], core.bw
-        self.n, self.u = n, u
-        self.dst, self.src = _general_band_index(n, u)
+        self.n, self.u = core.band_M.shape[0], core.bw
+        self.abt = np.empty(core.band_M.shape, dtype=complex)
 
     def solve(self, G_q: np.ndarray, sigma: complex, rhs: np.ndarray) -> np.ndarray:
         c = self.core
-        abt = c.band_Kf - sigma * c.band_M + (c.P @ G_q).reshape(c.band_M.shape)
-        ab = np.zeros((2 * self.u + 1, self.n), dtype=complex)
-        ab[self.dst] = abt[self.src]
-        x = sla.solve_banded((self.u, self.u), ab, rhs[c.perm], check_finite=False)
+        # the real kernels' assembly, compiled once more for complex moduli
+        assemble_band(*c._flat, -complex(sigma), 0.0, 1.0, *c.scatter, np.ascontiguousarray(G_q, dtype=complex),
+                      self.abt.reshape(-1))
+        ab = np.empty((2 * self.u + 1, self.n), dtype=complex)
+        general_band(self.abt, ab)
+        x = sla.solve_banded((self.u, self.u), ab, rhs[c.perm], overwrite_ab=True, check_finite=False)
         return x[c.iperm]
 
 

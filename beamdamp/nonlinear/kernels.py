@@ -185,6 +185,22 @@ def band_matvec(abt, x, y):
         y[j] += s
 
 
+@njit(cache=True)
+def general_band(abt, ab):
+    """LAPACK general band storage ab (2u + 1, n), ab[u + i - j, j] = A[i, j], of the symmetric band
+    matrix in ``abt`` (n, u + 1) (any dtype: the equivalent-linear modes solve complex ones)."""
+    n, w = abt.shape
+    u = w - 1
+    for j in range(n):
+        for r in range(2 * u + 1):
+            ab[r, j] = 0.0
+    for j in range(n):
+        for i in range(max(0, j - u), j + 1):          # A[i, j] = A[j, i] = abt[j, u + i - j]
+            x = abt[j, u + i - j]
+            ab[u + i - j, j] = x
+            ab[u + j - i, i] = x
+
+
 # ---------------------------------------------------------------------------------------------
 # the energy-consistent scheme in compiled code: one step with its Newton loop, and a run of many
 # fixed steps with the energy accounts.  Same equations and refactorisation rule as newmark's

@@ -91,6 +91,42 @@ def test_band_cholesky_matches_lapack(n, u):
     assert np.max(np.abs(x - x_ref)) <= 1e-12 * np.max(np.abs(x_ref))
 
 
+@pytest.mark.parametrize("n, u", [(1, 0), (7, 0), (12, 1), (40, 9), (9, 8)])
+def test_band_product_and_general_band_match_dense(n, u):
+    from beamdamp.nonlinear.kernels import band_matvec, general_band
+
+    rng = np.random.default_rng(7 * n + u)
+    A, abt = spd_band(n, u, rng)
+    x, y = rng.normal(size=n), np.full(n, np.nan)
+    band_matvec(abt, x, y)
+    assert np.max(np.abs(y - A @ x)) <= 1e-13 * np.max(np.abs(A @ x))
+    Ac = A + 1j * np.where(A != 0, rng.normal(size=(n, n)), 0.0)
+    Ac = 0.5 * (Ac + Ac.T)                                # complex symmetric, as K(G*) - sigma M
+    abtc = np.zeros((n, u + 1), dtype=complex)
+    for j in range(n):
+        for i in range(max(0, j - u), j + 1):
+            abtc[j, u + i - j] = Ac[i, j]
+    ab = np.full((2 * u + 1, n), np.nan, dtype=complex)
+    general_band(abtc, ab)
+    for i in range(n):
+        for j in range(n):
+            expect = Ac[i, j] if abs(i - j) <= u else 0.0
+            assert (ab[u + i - j, j] if abs(i - j) <= u else 0.0) == expect
+
+
+def test_core_band_groups_are_the_scatter_matrix(core):
+    # the element-by-element core band (add_core_band) equals the sparse product P @ G, real and complex
+    from beamdamp.nonlinear.kernels import add_core_band
+
+    rng = np.random.default_rng(5)
+    assert core.scatter[0].size - 1 < core.w.size          # points do share entries (one group per element)
+    for G in (rng.uniform(0, 1e7, core.w.size), rng.uniform(0, 1e7, core.w.size) * (1 + 0.3j)):
+        out = np.zeros(core.band_M.size, dtype=G.dtype)
+        add_core_band(*core.scatter, 1.0, G, out)
+        ref = core.P @ G
+        assert np.max(np.abs(out - ref)) <= 1e-13 * np.max(np.abs(ref))
+
+
 def test_band_cholesky_reports_the_first_bad_pivot():
     from beamdamp.nonlinear.kernels import band_cholesky
 

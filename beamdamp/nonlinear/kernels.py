@@ -240,8 +240,9 @@ def energy_consistent_step(band_M, band_Kf, band_C, B_p, B_i, B_x, Bt_p, Bt_i, B
 
     Band matrices (n, u + 1) of M, K_faces and C (``band_C`` with 0 rows when there is none), B_core
     and B_core^T in CSR (columns resp. rows in the band ordering), the core's band scatter groups
-    ``S_*`` (``add_core_band``), core weights ``w`` and law (``family``, ``lp``, see above); the committed step (u_n, v_n, K_faces u_n,
-    the core strains g0 and Dahl stresses tau_D0) and the mean external force.
+    ``S_*`` (``add_core_band``), core weights ``w`` and law (``family``, ``lp``, see above); the
+    committed step (u_n, v_n, K_faces u_n, the core strains g0 and Dahl stresses tau_D0) and the
+    mean external force.
 
     The kinematics are linear in the correction delta to the predictor u_n + dt v_n, so the
     residual is r = b - A delta - B^T (w tau_mean) with A = c_m M + c_c C + K_faces/2 (the constant

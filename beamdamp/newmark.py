@@ -33,6 +33,10 @@ from the structure)::
     work_in = E_0 + sum du . (f_n + f_{n+1})/2
             = kinetic + stored + dissipated + viscous + numerical
 
+The energy-consistent scheme's Newton unknown is the correction to the predictor u_n + dt v_n
+(then v and a are exact multiples of it) and its residual tolerance refers to
+max(|f_mean|, |f_int| of the last step); HHT's to the forces of the current iterate.
+
 ``numerical`` is what the scheme itself adds or removes without booking it: O(dt^2) for
 alpha = 0 (machine precision for a linear structure), the algorithmic damping of HHT for
 alpha < 0; the energy-consistent scheme books its own dissipation as ``algorithmic`` and leaves

@@ -386,6 +386,7 @@ def simulate(core, u0, v0, force, dt: float, n_steps: int, alpha: float = -0.05,
         fill(j0)
         emit(j0)
         j = j0
+        first = None                    # (seconds, steps) of the first call: compiles on a first run
         while j < n_steps:
             j_before = j
             stop = j + 1
@@ -400,6 +401,8 @@ def simulate(core, u0, v0, force, dt: float, n_steps: int, alpha: float = -0.05,
             if checkpoint is not None and checkpoint_every and j % checkpoint_every == 0:
                 handle is not None and handle.flush()
                 save_checkpoint(checkpoint, nm, j, dt, n_steps, arrays)
+            if first is None:
+                first = (time.perf_counter() - t0, j - j0)
             if bar is not None:
                 bar.update(j - j_before)
         if checkpoint is not None:
@@ -412,7 +415,17 @@ def simulate(core, u0, v0, force, dt: float, n_steps: int, alpha: float = -0.05,
     wall = time.perf_counter() - t0
     return {"t": T, "w": Wt, "work_in": E[:, 0], "kinetic": E[:, 1], "elastic": E[:, 2],
             "dissipated": E[:, 3], "algorithmic": E[:, 4], "gamma_point": gp, "tau_point": tp, "newton": newton,
-            "newmark": nm, "wall_s": wall, "resumed_from_step": j0}
+            "newmark": nm, "wall_s": wall, "resumed_from_step": j0,
+            "first_call_s": first[0] if first else 0.0, "first_call_steps": first[1] if first else 0}
+
+
+def _ms_per_step(res) -> float:
+    """Wall ms per step of a ``simulate`` result, without its first call (see timing_note)."""
+    steps = res["newton"].size - res["resumed_from_step"]
+    rest = steps - res["first_call_steps"]
+    if rest > 0:
+        return 1e3 * (res["wall_s"] - res["first_call_s"]) / rest
+    return 1e3 * res["wall_s"] / max(steps, 1)
 
 
 def _point_stress(core, point):
@@ -508,7 +521,11 @@ def run_transient(scene, beam, outdir: Path) -> dict:
         "substeps": nm.n_substeps,
         "max_local_error": nm.max_local_error,
         "wall_s": res["wall_s"],
-        "ms_per_step": 1e3 * res["wall_s"] / n_steps,
+        "ms_per_step": _ms_per_step(res),
+        "first_call_s": res["first_call_s"],
+        "timing_note": "ms_per_step: wall time per step after the first call (a chunk of up to "
+                       f"{CHUNK_STEPS} compiled steps, or one step), which also compiles the kernels on a "
+                       "first run (first_call_s); wall_s: the whole run",
         "energy": energy,
         "energy_note": "work_in = initial energy + work of the load; elastic = faces + core free energy; "
                        "dissipated = core hysteresis; algorithmic = the scheme's own damping of "

@@ -131,7 +131,9 @@ def _frf_lines(s: dict) -> list[str]:
 def _transient_lines(s: dict) -> list[str]:
     e = s.get("energy", {})
     lines = [f"transient: {s['excitation']['kind']} ({s.get('excitation_description', '')}), {s['steps']} steps "
-             f"of {s['time_step_s']:.4g} s, {s['scheme']}, {s.get('wall_s', 0):.3g} s wall"]
+             f"of {s['time_step_s']:.4g} s, {s['scheme']}, {s.get('wall_s', 0):.3g} s wall"
+             + (f" ({s['ms_per_step']:.3g} ms per step after the first call of {s['first_call_s']:.3g} s, "
+                "which compiles the kernels on a first run)" if "first_call_s" in s else "")]
     if e:
         lines.append(f"energy (J): work in {e['work_in']:.4g} = kinetic {e['kinetic']:.4g} + elastic "
                      f"{e['elastic']:.4g} + dissipated {e['dissipated']:.4g} + algorithmic "

@@ -152,6 +152,8 @@ def test_every_excitation_runs_and_balances(tmp_path, excitation, key):
     assert s["energy"]["work_in"] > 0
     assert s[key]
     assert s["fidelity"]["choice"] == "transient"
+    # the timing leaves out the first call (which compiles the kernels on a first run)
+    assert 0.0 <= s["first_call_s"] <= s["wall_s"] and s["ms_per_step"] > 0.0
 
 
 @needs_laws

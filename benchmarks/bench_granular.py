@@ -9,9 +9,10 @@ Measures, side by side in one run (ratios are what to compare on a loaded machin
    and the second-order convergence of the scheme on a nearly linear core;
 3. element count: equivalent-linear loss factor and frequency versus the number of elements;
 4. speed: transient of a 100-element beam (ms per step including Newton, 1e4 steps, the scene
-   defaults) with the compiled Newton step, against the Python Newton loop (same equations) and
-   scipy's sparse LU as the Newton solver (baselines), interleaved, with a cost breakdown;
-   equivalent-linear curves of 30 amplitudes x 3 modes.
+   defaults) as ``simulate`` runs it (compiled runs of steps), against the compiled single step
+   driven by Newmark.step, the Python Newton loop (same equations) and scipy's sparse LU as the
+   Newton solver (baselines), interleaved, with a cost breakdown; equivalent-linear curves of
+   30 amplitudes x 3 modes.
 
 Usage::
 

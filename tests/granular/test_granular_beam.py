@@ -247,6 +247,31 @@ def test_interrupted_run_resumes_bit_identically(beam20, glass_law, tmp_path, th
         simulate(core, 0 * shape, 0 * shape, force, dt / 2, n, checkpoint=ck, resume=True)
 
 
+def test_simulate_falls_back_to_single_steps_where_a_compiled_run_stops(beam20, glass_law, tmp_path, monkeypatch):
+    # a compiled run that stops early (as before a step that needs halving) leaves that step to
+    # Newmark.step: the histories, rows and accounts are those of a run without stops
+    core = CoreBeam(beam20, glass_law)
+    shape, f = linear_shape(beam20, glass_law, 1)
+    load = beam20.point_force(beam20.reference_point)
+    probes = beam20.deflection_operator([beam20.reference_point])
+    args = (0 * shape, 0 * shape, lambda t: load * 0.02 * np.sin(2 * np.pi * f * t), 1.0 / (100 * f), 300)
+    full = simulate(core, *args, probes=probes, theta=0.005, point=3, csv_path=tmp_path / "full.csv")
+    run_mean, calls = core.run_mean, []
+
+    def stopping(committed, dt, theta, n_steps, *rest):          # at most 7 steps per call
+        calls.append(n_steps)
+        return run_mean(committed, dt, theta, min(n_steps, 7), *rest)
+
+    monkeypatch.setattr(core, "run_mean", stopping)
+    cut = simulate(core, *args, probes=probes, theta=0.005, point=3, csv_path=tmp_path / "cut.csv")
+    assert len(calls) > 30                                       # 300 steps in runs of 7 plus single steps
+    assert np.array_equal(cut["newton"], full["newton"]) and np.array_equal(cut["t"], full["t"])
+    for k in ("w", "work_in", "elastic", "dissipated", "gamma_point", "tau_point"):
+        assert np.max(np.abs(cut[k] - full[k])) <= 1e-9 * np.max(np.abs(full[k])), k
+    assert cut["newmark"].energy().balance_error <= 1e-9
+    assert len((tmp_path / "cut.csv").read_text().splitlines()) == 302
+
+
 def test_adaptive_substepping_on_local_error(beam20):
     # a coarse step with a tight local-error tolerance is sub-stepped and gets closer to a fine
     # run; the output grid is kept.  Nearly linear core (P -> large): with a Dahl core at

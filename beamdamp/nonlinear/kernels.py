@@ -226,6 +226,14 @@ def _core_point(family, lp, g0, tau_D0, g1):
     return _pressure_dahl_point(g0, tau_D0, g1, lp[2], lp[4], lp[5], lp[6], lp[3], m)
 
 
+@njit(cache=True, inline="always")
+def _stress_free_energy(tau_D, g, G_E, G_NL, G_D):
+    """(tau, psi) of a Dahl-family point: tau = tau_D + G_E g + G_NL g^3,
+    psi = tau_D^2 / (2 G_D) + G_E g^2 / 2 + G_NL g^4 / 4 (the laws' free energy)."""
+    return (tau_D + (G_E + G_NL * g * g) * g,
+            tau_D * tau_D * (0.5 / G_D) + g * g * (0.5 * G_E + 0.25 * G_NL * g * g))
+
+
 @njit(cache=True)
 def _norm(x):
     return math.sqrt(np.dot(x, x))
@@ -270,9 +278,7 @@ def energy_consistent_step(band_M, band_Kf, band_C, B_p, B_i, B_x, Bt_p, Bt_i, B
         key[0], key[1] = c_m, c_c
     tau0, psi0 = np.empty(nq), np.empty(nq)
     for q in range(nq):
-        g = g0[q]
-        tau0[q] = tau_D0[q] + (G_E + G_NL * g * g) * g
-        psi0[q] = tau_D0[q] * tau_D0[q] * (0.5 / G_D) + g * g * (0.5 * G_E + 0.25 * G_NL * g * g)
+        tau0[q], psi0[q] = _stress_free_energy(tau_D0[q], g0[q], G_E, G_NL, G_D)
     # the unknown is the correction delta to the predictor u_n + dt v_n (as in newmark's loop):
     # v = v_n + c_v delta, a = c_m delta, and the residual f_mean - M a - f_mean,int - C (v + v_n)/2
     # is r = b - A delta - B^T (w tau_mean) with b = f_mean - K_faces (u_n + dt v_n / 2) - C v_n
@@ -300,8 +306,7 @@ def energy_consistent_step(band_M, band_Kf, band_C, B_p, B_i, B_x, Bt_p, Bt_i, B
             g = g1[q]
             td, t, d = _core_point(family, lp, g0[q], tau_D0[q], g)
             tau_D1[q], d_diss[q] = td, d
-            tau1 = td + (G_E + G_NL * g * g) * g
-            psi1[q] = td * td * (0.5 / G_D) + g * g * (0.5 * G_E + 0.25 * G_NL * g * g)
+            tau1, psi1[q] = _stress_free_energy(td, g, G_E, G_NL, G_D)
             tm, tan_m = _mean_point(g0[q], g, tau0[q], tau1, t + G_E + 3.0 * G_NL * g * g, psi0[q], psi1[q], d,
                                     MEAN_REL)
             tan2[q] = 2.0 * tan_m
@@ -414,9 +419,8 @@ def energy_consistent_run(band_M, band_Kf, band_C, B_p, B_i, B_x, Bt_p, Bt_i, Bt
         for i in range(n):
             u_rec[k, i] = u1[uint64(iperm[i])]
         if point >= 0:
-            gp = g1[point]
-            g_rec[k] = gp
-            tau_rec[k] = tau_D1[point] + (G_E + G_NL * gp * gp) * gp
+            g_rec[k] = g1[point]
+            tau_rec[k] = _stress_free_energy(tau_D1[point], g1[point], G_E, G_NL, lp[2])[0]
         acc_rec[k, :] = acc
         newton_rec[k] = it
     return m, 0

@@ -245,6 +245,8 @@ def forced_response(core, load, out_op, force: float, f_hz: float, periods: int 
 _NM_FIELDS = ("t", "u", "v", "a", "f_ext", "f_int", "dissipated0", "n_newton_total", "n_substeps")
 # the longest run of steps in one compiled call: the progress bar and the CSV advance per chunk
 CHUNK_STEPS = 500
+# the accounts recorded at every step (simulate's "E" columns and the CSV's energy columns)
+_RECORDED = ("work_in", "kinetic", "elastic", "dissipated", "algorithmic")
 
 
 def save_checkpoint(path, nm, j: int, dt: float, n_steps: int, arrays: dict) -> None:
@@ -308,7 +310,7 @@ def simulate(core, u0, v0, force, dt: float, n_steps: int, alpha: float = -0.05,
     nm = Newmark(core.structure(), u0, v0, state0=core.initial_state(), force=force,
                  scheme=scheme, rtol=rtol, error_tol=error_tol)
     k = 0 if probes is None else probes.shape[0]
-    arrays = {"T": np.empty(n_steps + 1), "W": np.empty((n_steps + 1, k)), "E": np.empty((n_steps + 1, 5)),
+    arrays = {"T": np.empty(n_steps + 1), "W": np.empty((n_steps + 1, k)), "E": np.empty((n_steps + 1, len(_RECORDED))),
               "gp": np.zeros(n_steps + 1), "tp": np.zeros(n_steps + 1),
               "newton": np.zeros(n_steps, dtype=np.int32)}
     T, Wt, E, gp, tp, newton = (arrays[x] for x in ("T", "W", "E", "gp", "tp", "newton"))
@@ -329,8 +331,7 @@ def simulate(core, u0, v0, force, dt: float, n_steps: int, alpha: float = -0.05,
         handle = open(csv_path, "w", newline="")
         writer = csv.writer(handle)
         writer.writerow(["t_s"] + [f"w_{j}_m" for j in range(k)] +
-                        ["work_in_J", "kinetic_J", "elastic_J", "dissipated_J", "algorithmic_J",
-                         "gamma_point", "tau_point_Pa"])
+                        [f"{x}_J" for x in _RECORDED] + ["gamma_point", "tau_point_Pa"])
         for j in range(j0):             # the rows of the run resumed from
             writer.writerow(row(j))
 
@@ -339,7 +340,7 @@ def simulate(core, u0, v0, force, dt: float, n_steps: int, alpha: float = -0.05,
         if k:
             Wt[j] = probes @ nm.u
         a = nm.acc
-        E[j] = (a.work_in, a.kinetic, a.elastic, a.dissipated, a.algorithmic)
+        E[j] = [getattr(a, x) for x in _RECORDED]
         if point is not None:
             gp[j] = nm.state.gamma[point]
             tp[j] = tau_fn(nm.state)
@@ -357,7 +358,7 @@ def simulate(core, u0, v0, force, dt: float, n_steps: int, alpha: float = -0.05,
     if checkpoint is not None and checkpoint_every:
         marks |= set(range(checkpoint_every, n_steps, checkpoint_every))
     marks = np.array(sorted(marks))
-    energy_columns = [ENERGY_FIELDS.index(x) for x in ("work_in", "kinetic", "elastic", "dissipated", "algorithmic")]
+    energy_columns = [ENERGY_FIELDS.index(x) for x in _RECORDED]
 
     def compiled_chunk(j):
         """Steps j+1 .. (the next mark, at most CHUNK_STEPS on) in one compiled call; steps done."""
@@ -413,8 +414,8 @@ def simulate(core, u0, v0, force, dt: float, n_steps: int, alpha: float = -0.05,
         if handle is not None:
             handle.close()
     wall = time.perf_counter() - t0
-    return {"t": T, "w": Wt, "work_in": E[:, 0], "kinetic": E[:, 1], "elastic": E[:, 2],
-            "dissipated": E[:, 3], "algorithmic": E[:, 4], "gamma_point": gp, "tau_point": tp, "newton": newton,
+    return {"t": T, "w": Wt, **{x: E[:, i] for i, x in enumerate(_RECORDED)},
+            "gamma_point": gp, "tau_point": tp, "newton": newton,
             "newmark": nm, "wall_s": wall, "resumed_from_step": j0,
             "first_call_s": first[0] if first else 0.0, "first_call_steps": first[1] if first else 0}
 

@@ -129,10 +129,8 @@ class CoreBeam:
             cols.append(np.full(keep.sum(), q))
         P = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
                           shape=((u + 1) * n, Bp.shape[0]))
-        # the weights folded in: (P @ G).reshape(band) is the core's band for any (also complex) G;
-        # the real kernels use its element groups (add_core_band)
-        self.P = (P @ sp.diags(self.w)).tocsr()
-        self.scatter = self._scatter_groups(self.P)
+        # the weights folded in; the kernels use its element groups (add_core_band)
+        self.scatter = self._scatter_groups(P @ sp.diags(self.w))
         self._flat = (self.band_M.ravel(), self.band_Kf.ravel(),
                       np.zeros(0) if self.band_C is None else self.band_C.ravel())   # read only if c_c != 0
 

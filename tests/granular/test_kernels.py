@@ -114,17 +114,22 @@ def test_band_product_and_general_band_match_dense(n, u):
             assert (ab[u + i - j, j] if abs(i - j) <= u else 0.0) == expect
 
 
-def test_core_band_groups_are_the_scatter_matrix(core):
-    # the element-by-element core band (add_core_band) equals the sparse product P @ G, real and complex
+def test_core_band_groups_are_the_core_stiffness(core):
+    # the element-by-element core band (add_core_band) is B^T diag(w G) B assembled by scipy, real and complex
     from beamdamp.nonlinear.kernels import add_core_band
 
     rng = np.random.default_rng(5)
     assert core.scatter[0].size - 1 < core.w.size          # points do share entries (one group per element)
+    b, u = core.beam, core.bw
     for G in (rng.uniform(0, 1e7, core.w.size), rng.uniform(0, 1e7, core.w.size) * (1 + 0.3j)):
         out = np.zeros(core.band_M.size, dtype=G.dtype)
         add_core_band(*core.scatter, 1.0, G, out)
-        ref = core.P @ G
-        assert np.max(np.abs(out - ref)) <= 1e-13 * np.max(np.abs(ref))
+        A = (b.B_core.T @ sp.diags(b.w_core * G) @ b.B_core)[core.perm][:, core.perm].toarray()
+        i, j = np.triu_indices(A.shape[0])
+        inside = j - i <= u
+        got = out.reshape(core.band_M.shape)[j[inside], u + i[inside] - j[inside]]
+        assert np.all(A[i[~inside], j[~inside]] == 0.0)
+        assert np.max(np.abs(got - A[i[inside], j[inside]])) <= 1e-13 * np.max(np.abs(A))
 
 
 def test_band_cholesky_reports_the_first_bad_pivot():

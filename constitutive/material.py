@@ -43,13 +43,13 @@ Example::
 from __future__ import annotations
 
 import math
-import os
-import tempfile
 import tomllib
 from pathlib import Path
 
 import numpy as np
 import tomli_w
+
+from constitutive.files import write_atomic
 
 FORMAT = "beamdamp-material/1"
 
@@ -179,17 +179,7 @@ def write_material(path, law, fit: dict | None = None, provenance: dict | None =
         document["provenance"] = _finite_only(_plain(provenance), "provenance")
     text = tomli_w.dumps(document)
     path.parent.mkdir(parents=True, exist_ok=True)
-    # write then rename, so that an interrupted write never leaves a half material file
-    handle, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(handle, "w") as stream:
-            stream.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-    return path
+    return write_atomic(path, text)      # an interrupted write never leaves half a material file
 
 
 def _number(value, where) -> float:

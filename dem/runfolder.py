@@ -23,6 +23,8 @@ from pathlib import Path
 
 import numpy as np
 
+from constitutive.files import write_atomic
+
 RUN_FORMAT = "beamdamp-dem-run/1"
 PACKING_FORMAT = "beamdamp-packing/1"
 
@@ -33,10 +35,11 @@ RUN_FILES = (
     "preparation.csv",
     "packing.csv",
     "prepared.npz",
-    "prepared.npz.tmp.npz",
+    "prepared.npz.tmp",
     "checkpoint.npz",
     "checkpoint.prev.npz",
-    "checkpoint.tmp.npz",
+    "checkpoint.npz.tmp",
+    "run.json.tmp",
 )
 
 
@@ -65,12 +68,7 @@ def create_run_folder(path: str | os.PathLike, force: bool = False) -> Path:
 
 def write_json_atomic(path: str | os.PathLike, data: dict) -> None:
     """Write ``data`` as JSON to ``path`` via a temporary file and ``os.replace`` (never half-written)."""
-    path = Path(path)
-    tmp = path.with_name(path.name + ".tmp")
-    with open(tmp, "w") as handle:
-        json.dump(data, handle, indent=2, default=_json_default)
-        handle.write("\n")
-    os.replace(tmp, path)
+    write_atomic(path, json.dumps(data, indent=2, default=_json_default) + "\n")
 
 
 def _json_default(value):
@@ -154,10 +152,7 @@ def truncate_csv_rows(path: str | os.PathLike, n_rows: int) -> None:
     kept = complete[: 1 + n_rows]
     if len(kept) < 1 + n_rows:
         raise ValueError(f"{path}: has {len(complete) - 1} rows, fewer than the {n_rows} of the checkpoint")
-    tmp = path.with_name(path.name + ".tmp")
-    with open(tmp, "w") as handle:
-        handle.write("\n".join(kept) + "\n")
-    os.replace(tmp, path)
+    write_atomic(path, "\n".join(kept) + "\n")
 
 
 def write_packing(path: str | os.PathLike, x: np.ndarray, r: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> None:
@@ -176,11 +171,7 @@ def write_packing(path: str | os.PathLike, x: np.ndarray, r: np.ndarray, lo: np.
         "x,y,z,r",
     ]
     lines += [",".join(repr(float(v)) for v in (*xi, ri)) for xi, ri in zip(np.asarray(x), np.asarray(r))]
-    path = Path(path)
-    tmp = path.with_name(path.name + ".tmp")
-    with open(tmp, "w") as handle:
-        handle.write("\n".join(lines) + "\n")
-    os.replace(tmp, path)
+    write_atomic(path, "\n".join(lines) + "\n")
 
 
 def read_packing(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:

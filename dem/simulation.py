@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 import math
-import os
 from pathlib import Path
 
 import numpy as np
 
+from constitutive.files import write_atomic
 from dem.bodies import Material, Particles, Walls, effective_moduli
 
 CHECKPOINT_FORMAT = 1
@@ -434,10 +434,7 @@ class Simulation:
         data["conventions"] = np.array(self.conventions)
         for key, value in (extra or {}).items():
             data["extra__" + key] = np.asarray(value)
-        tmp = path.with_name(path.name + ".tmp.npz")
-        np.savez(tmp, **data)
-        os.replace(tmp, path)
-        return path
+        return write_atomic(path, lambda handle: np.savez(handle, **data))
 
     @classmethod
     def load_checkpoint(cls, path, parallel: bool | None = None) -> "Simulation":

@@ -10,9 +10,9 @@ Render in pyvista with spheres as glyphs (see docs/dem-engine.md)::
 from __future__ import annotations
 
 from pathlib import Path
-from xml.sax.saxutils import quoteattr
-
 import numpy as np
+
+from constitutive.files import write_pvd
 
 
 def _wall_quads(sim, margin: float):
@@ -90,15 +90,7 @@ class SnapshotSeries:
         index = len(self.entries)
         path, wpath = write_snapshot(sim, self.folder / f"particles_{index:06d}.vtu")
         self.entries.append((sim.t, path.name, wpath.name))
-        lines = ['<?xml version="1.0"?>',
-                 '<VTKFile type="Collection" version="0.1" byte_order="LittleEndian">', "<Collection>"]
-        for t, p, w in self.entries:
-            lines.append(f'<DataSet timestep="{t!r}" group="" part="0" file={quoteattr(p)}/>')
-            lines.append(f'<DataSet timestep="{t!r}" group="" part="1" file={quoteattr(w)}/>')
-        lines += ["</Collection>", "</VTKFile>", ""]
-        tmp = self.pvd.with_suffix(".pvd.tmp")
-        tmp.write_text("\n".join(lines))
-        tmp.replace(self.pvd)
+        write_pvd(self.pvd, [e for t, p, w in self.entries for e in ((t, p, 0), (t, w, 1))])
         return path
 
 

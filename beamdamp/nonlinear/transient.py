@@ -52,6 +52,8 @@ from pathlib import Path
 
 import numpy as np
 
+from constitutive.files import write_atomic
+
 from beamdamp.newmark import ENERGY_FIELDS, NewtonDivergence
 from beamdamp.signals import StopSignal
 from beamdamp.scene import Key, at_least, check_table, in_range, one_of, positive, register_analysis
@@ -311,9 +313,7 @@ def save_checkpoint(path, nm, j: int, dt: float, n_steps: int, arrays: dict) -> 
     data.update({f"state_{k}": np.asarray(v) for k, v in nm.state._asdict().items()})
     data.update({f"rec_{k}": v[: j + 1] if k != "newton" else v[:j] for k, v in arrays.items()})
     data.update(step=np.asarray(j), dt=np.asarray(dt), n_steps=np.asarray(n_steps))
-    tmp = Path(str(path) + ".tmp.npz")
-    np.savez(tmp, **data)
-    tmp.replace(path)
+    write_atomic(path, lambda handle: np.savez(handle, **data))
 
 
 def load_checkpoint(path, nm, dt: float, n_steps: int, arrays: dict) -> tuple[int, float]:

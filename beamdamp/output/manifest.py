@@ -21,6 +21,8 @@ import json
 import os
 from pathlib import Path
 
+from constitutive.files import write_atomic
+
 MANIFEST = "manifest.json"
 FORMAT = 1
 
@@ -59,12 +61,8 @@ def read_manifest(folder) -> list[str] | None:
 
 def write_manifest(folder, files) -> Path:
     """Write ``folder/manifest.json`` listing ``files`` (atomically)."""
-    path = Path(folder) / MANIFEST
-    tmp = path.with_name(MANIFEST + ".tmp")
-    tmp.write_text(json.dumps({"format": FORMAT, "written_by": "beamdamp simulate",
-                               "files": sorted(set(files))}, indent=1) + "\n")
-    tmp.replace(path)
-    return path
+    return write_atomic(Path(folder) / MANIFEST, json.dumps(
+        {"format": FORMAT, "written_by": "beamdamp simulate", "files": sorted(set(files))}, indent=1) + "\n")
 
 
 def _inside(folder: Path, relative: str) -> Path | None:

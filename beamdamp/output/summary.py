@@ -16,14 +16,15 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from constitutive.files import write_atomic
+
 FORMAT = 1
 
 
 def write_summary(path: Path, summary: dict) -> Path:
     """Write ``summary`` (with ``format`` first) as indented JSON; returns the path."""
     data = {"format": FORMAT, **{k: v for k, v in summary.items() if k != "format"}}
-    Path(path).write_text(json.dumps(data, indent=2, allow_nan=True) + "\n")
-    return Path(path)
+    return write_atomic(path, json.dumps(data, indent=2, allow_nan=True) + "\n")
 
 
 def read_summary(path: Path) -> dict:

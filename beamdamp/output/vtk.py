@@ -29,6 +29,8 @@ from pathlib import Path
 
 import numpy as np
 
+from constitutive.files import write_pvd
+
 CELLS_PER_ELEMENT = 4
 Z_CELLS = (2, 1, 2)  # bottom face, core, top face
 
@@ -128,15 +130,6 @@ def write_vtu(path: Path, beam, u, G_q=None, core_data=None, cell_data=None, poi
             raise ValueError(f"point data {name!r} has {values.shape[0]} values for {points.shape[0]} points")
         points_out[name] = np.ascontiguousarray(values)
     meshio.write(str(path), meshio.Mesh(points, [("quad", quads)], point_data=points_out, cell_data=cells_out))
-    return Path(path)
-
-
-def write_pvd(path: Path, entries: list[tuple[float, str]]) -> Path:
-    """ParaView collection of (timestep, relative file name) entries."""
-    lines = ['<?xml version="1.0"?>', '<VTKFile type="Collection" version="0.1">', "  <Collection>"]
-    lines += [f'    <DataSet timestep="{t:.10g}" part="0" file="{name}"/>' for t, name in entries]
-    lines += ["  </Collection>", "</VTKFile>", ""]
-    Path(path).write_text("\n".join(lines))
     return Path(path)
 
 

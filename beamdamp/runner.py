@@ -39,14 +39,22 @@ def prepare_outdir(outdir: str | Path, force: bool = False, resume: bool = False
     return outdir
 
 
-def fidelity(scene: Scene, beam) -> str:
-    """One line saying which model produced the numbers."""
+def model_description(scene: Scene, beam) -> str:
+    """One line saying which model produced the numbers (``summary["fidelity"]["model"]``)."""
     kind = scene.model["kind"]
     return (f"{kind}: {MODELS[kind].doc}; {beam.n_elements} elements, {beam.n} dofs, "
             f"face rotary inertia {'on' if beam.rotary_inertia else 'off'}; core law "
             f"{scene.core.model} (linear, exact complex modulus)"
             if scene.core.model in ("elastic", "viscoelastic")
             else f"{kind}: {MODELS[kind].doc}; {beam.n_elements} elements, {beam.n} dofs; core law {scene.core.model}")
+
+
+def linear_fidelity(scene: Scene) -> dict:
+    """The fidelity of an analysis of a linear core, which reports none itself: the complex modulus
+    is exact at every amplitude."""
+    from beamdamp.nonlinear.fidelity import choose
+
+    return choose(scene.core.law, [0.0], scene.analysis["type"], scene.model.get("fidelity", "auto"))
 
 
 def run(scene: Scene | dict | str | Path, outdir: str | Path | None = None, force: bool = False,
@@ -161,9 +169,9 @@ def _run(scene: Scene, outdir: Path, log) -> dict:
         "scene": scene.name,
         "analysis": scene.analysis["type"],
         "model": model,
-        "fidelity": fidelity(scene, beam),
         "law": describe_law(scene.core.law),
         **result,
+        "fidelity": {**(result.get("fidelity") or linear_fidelity(scene)), "model": model_description(scene, beam)},
         "timings_s": {"assembly": t1 - t0, "analysis": t2 - t1},
         "beamdamp_version": __version__,
     }

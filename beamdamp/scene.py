@@ -469,11 +469,16 @@ def _elements_check(value) -> str | None:
                                                "limits a useful mesh to a few thousand elements)")
 
 
+from beamdamp.nonlinear.fidelity import FIDELITIES  # noqa: E402  (the models a scene may ask for)
+
 register_model(
     "beam1d",
     {
         "elements": Key("int", 80, _elements_check, "number of beam elements along the length"),
         "rotary_inertia": Key("bool", False, doc="include the faces' rotary inertia"),
+        "fidelity": Key("str", "auto", one_of(*FIDELITIES),
+                        "auto | linear | equivalent-linear | transient (nonlinear cores; beamdamp.nonlinear."
+                        "fidelity, docs/granular-core.md)"),
     },
     build_beam1d,
     "layerwise Mead–Markus 1D beam: Hermite w, quadratic face u, 3 core Gauss points per element",

@@ -4,7 +4,8 @@ Measures, side by side in one run (ratios are what to compare on a loaded machin
 
 1. accuracy: loss factor and frequency versus tip amplitude from the equivalent-linear model and
    from transient free decays (Hilbert envelope), their difference as a function of xi;
-   writes beamdamp/nonlinear/trade.json (read by ``fidelity = "auto"``);
+   writes beamdamp/nonlinear/trade.json (read by ``fidelity = "auto"``; ``trade_table``, with the
+   command, commit and date that produced it);
 2. time step: transient loss factor versus steps per period (energy-consistent theta and HHT),
    and the second-order convergence of the scheme on a nearly linear core;
 3. element count: equivalent-linear loss factor and frequency versus the number of elements;
@@ -18,6 +19,7 @@ Usage::
 
     python benchmarks/bench_granular.py            # everything (~2-4 min on a quiet machine)
     python benchmarks/bench_granular.py --quick    # smaller sizes, for a smoke run
+    python benchmarks/bench_granular.py --trade-only   # only the accuracy part: trade.json (~1 min)
 
 Writes docs/granular-core/summary.json (binned tables), docs/granular-core/*.png,
 beamdamp/nonlinear/trade.json (read by fidelity = "auto") and runs/bench_granular.json (every
@@ -27,8 +29,11 @@ window; not committed).
 from __future__ import annotations
 
 import argparse
+import datetime
 import json
 import os
+import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -36,6 +41,7 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs" / "granular-core"
+TRADE_FILE = ROOT / "beamdamp" / "nonlinear" / "trade.json"
 
 
 def load_example(elements: int):
@@ -104,6 +110,45 @@ def binned(rows, settled_only: bool):
                     "eta_tr_median": float(np.median([r["eta_tr"] for r in b])),
                     "amplitude_median": float(np.median([r["amplitude"] for r in b]))})
     return out
+
+
+def provenance(argv) -> dict:
+    """What produced a measurement: the command, the commit of the code (``-dirty`` with
+    uncommitted changes to tracked files, ``unknown`` outside a git checkout) and the UTC date."""
+    def git(*args):
+        try:
+            return subprocess.run(["git", "-C", str(ROOT), *args], capture_output=True, text=True,
+                                  timeout=30, check=True).stdout.strip()
+        except (OSError, subprocess.SubprocessError):
+            return None
+
+    commit = git("rev-parse", "HEAD") or "unknown"
+    if commit != "unknown" and git("status", "--porcelain", "--untracked-files=no"):
+        commit += "-dirty"
+    return {"command": " ".join(["python", "benchmarks/bench_granular.py", *argv]), "commit": commit,
+            "date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")}
+
+
+def trade_table(elements=40, starts=(3e-6, 1e-5, 3e-5, 1e-4, 3e-4, 1e-3, 3e-3), periods=25, spp=200, argv=()):
+    """The measured equivalent-linear error (trade.json, read by ``fidelity = "auto"``): free decays of
+    the example cantilever from each start amplitude (m), their settled envelope windows against the
+    equivalent-linear curve, binned by xi; with the settings and provenance that produced it.
+    Returns (table, every window, cost)."""
+    from beamdamp.nonlinear.core import CoreBeam
+    from beamdamp.nonlinear.fidelity import TRADE_FORMAT
+
+    _, beam, law = load_example(elements)
+    rows, cost = accuracy(CoreBeam(beam, law), starts, periods, spp)
+    table = {"format": TRADE_FORMAT,
+             "source": f"benchmarks/bench_granular.py: examples/granular_cantilever.toml, {elements} elements, "
+                       f"transient free decays (energy-consistent, theta = 0.005, {spp} steps per period), "
+                       f"Hilbert windows at least {SETTLED:g} periods after the release",
+             "provenance": provenance(argv),
+             "settings": {"scene": "examples/granular_cantilever.toml", "elements": elements, "mode": 1,
+                          "start_amplitudes_m": list(starts), "periods": periods, "steps_per_period": spp,
+                          "theta": 0.005, "settled_after_periods": SETTLED, "xi_edges": list(XI_EDGES)},
+             "rows": binned(rows, True)}
+    return table, rows, cost
 
 
 def time_step_study(core, A0, periods):
@@ -366,13 +411,21 @@ def plots(rows, steps, order, elements):
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--quick", action="store_true", help="smaller sizes (smoke run)")
+    parser.add_argument("--trade-only", action="store_true",
+                        help="only the accuracy part: writes beamdamp/nonlinear/trade.json")
     parser.add_argument("--speed-only", action="store_true",
                         help="only the speed part: prints it and (without --quick) replaces the speed entry of "
                              "docs/granular-core/summary.json")
+    argv = sys.argv[1:] if argv is None else list(argv)
     args = parser.parse_args(argv)
     from beamdamp.nonlinear.core import CoreBeam
 
     load = os.getloadavg()
+    if args.trade_only:
+        table, _, cost = trade_table(argv=argv)
+        TRADE_FILE.write_text(json.dumps(table, indent=1) + "\n")
+        print(json.dumps({"cost": cost, "provenance": table["provenance"]}, indent=1))
+        return 0
     if args.speed_only:
         perf = speed(2000 if args.quick else 10000)
         print(json.dumps({"speed": perf, "load_average": [load, os.getloadavg()]}, indent=1))
@@ -385,8 +438,7 @@ def main(argv=None) -> int:
         return 0
     scene, beam, law = load_example(20 if args.quick else 40)
     core = CoreBeam(beam, law)
-    starts = (1e-5, 1e-4, 1e-3) if args.quick else (3e-6, 1e-5, 3e-5, 1e-4, 3e-4, 1e-3, 3e-3)
-    rows, cost = accuracy(core, starts, 15 if args.quick else 25, 200)
+    trade, rows, cost = (trade_table(20, (1e-5, 1e-4, 1e-3), 15, argv=argv) if args.quick else trade_table(argv=argv))
     steps = time_step_study(core, 3e-4, 6 if args.quick else 10)
     order = order_study(beam)
     elements = element_study([1e-5, 1e-3])
@@ -402,11 +454,7 @@ def main(argv=None) -> int:
     full.write_text(json.dumps({**summary, "accuracy": rows}, indent=1))
     if not args.quick:
         (DOCS / "summary.json").write_text(json.dumps(summary, indent=1))
-        trade = {"source": "benchmarks/bench_granular.py: examples/granular_cantilever.toml, 40 elements, "
-                           "transient free decays (energy-consistent, theta = 0.005, 200 steps per period), "
-                           f"Hilbert windows at least {SETTLED:g} periods after the release",
-                 "rows": binned(rows, True)}
-        (ROOT / "beamdamp" / "nonlinear" / "trade.json").write_text(json.dumps(trade, indent=1))
+        TRADE_FILE.write_text(json.dumps(trade, indent=1) + "\n")
     plots(rows, steps, order, elements)
     print(json.dumps({"speed": perf, "cost": cost, "order": order}, indent=1))
     within = [r for r in rows if abs(r["d_eta"]) <= 0.02 and abs(r["d_f"]) <= 0.02]

@@ -9,6 +9,10 @@ with ``F = N(x_F)^T`` for a unit transverse force at ``x_F`` (receptance w(x)/F,
 supports (``Beam1D.base_acceleration_load``); the transmissibility of the absolute deflection to the
 base displacement is ``T = 1 - omega^2 w_rel(x) / a_base`` (dimensionless, 1 at omega -> 0).
 
+A hysteretic core (amplitude-dependent law) has no receptance independent of the load: its FRF is
+the equivalent-linear response at the force ``force`` (N), beamdamp.nonlinear.analyses.nonlinear_frf,
+written in the same frf.csv layout (``FrfCsv``).
+
 Peaks of |H| at each response point get half-power loss factors from ``beamdamp.damping.half_power``
 (eta = (f_2^2 - f_1^2) / (2 f_0^2), exact for one mode with a constant complex modulus); with
 ``refine_peaks`` each peak is re-sampled on a fine local grid first, so the estimate does not depend
@@ -29,6 +33,7 @@ from pathlib import Path
 import numpy as np
 import scipy.sparse as sp
 
+from beamdamp.nonlinear.fidelity import is_nonlinear
 from beamdamp.scene import Key, at_least, one_of, positive, register_analysis
 
 _CHUNK = 100  # frequencies solved between two writes of frf.csv
@@ -123,8 +128,49 @@ def solve_frf(beam, G_q, f_hz, load, outputs, progress: bool = False, shapes_at=
     return (H, shapes) if shapes_at is not None else H
 
 
+class FrfCsv:
+    """frf.csv, the one layout of every FRF (linear or at a force level), written row by row so that an
+    interrupted run leaves what was solved: ``frequency_hz``, then ``re_<x>``, ``im_<x>``, ``abs_<x>``,
+    ``phase_deg_<x>`` of H at each response point x (m; H in the unit of the analysis' ``quantity``),
+    then ``gamma_max``: the largest core strain amplitude at that frequency (an FRF at a force level,
+    i.e. a nonlinear core; empty for the unit load of a linear core).
+
+    Example::
+
+        with FrfCsv(out / "frf.csv", [0.15]) as table:
+            table.write(f, H)                    # (n_f,), (n_f, n_points)
+    """
+
+    def __init__(self, path, x_out):
+        self.path = Path(path)
+        self.handle = self.path.open("w", newline="")
+        self.writer = csv.writer(self.handle, lineterminator="\n")
+        self.writer.writerow(["frequency_hz"] + [f"{c}_{x:g}" for x in x_out for c in ("re", "im", "abs", "phase_deg")]
+                             + ["gamma_max"])
+
+    def write(self, f_hz, H, gamma_max=None) -> None:
+        for i, (fi, h_row) in enumerate(zip(f_hz, H)):
+            row = [f"{fi:.10g}"]
+            for h in h_row:
+                row += [f"{h.real:.10g}", f"{h.imag:.10g}", f"{abs(h):.10g}", f"{math.degrees(np.angle(h)):.6g}"]
+            self.writer.writerow(row + ["" if gamma_max is None else f"{gamma_max[i]:.6g}"])
+        self.handle.flush()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.handle.close()
+
+
 def run_frf(scene, beam, outdir: Path) -> dict:
-    """The ``frf`` analysis: response CSV, half-power peaks, ODS at the peaks (VTK), Bode plot."""
+    """The ``frf`` analysis: response CSV, half-power peaks, ODS at the peaks (VTK), Bode plot.
+    A hysteretic core law (amplitude-dependent: beamdamp.nonlinear.fidelity.is_nonlinear) is
+    answered at the force level ``force`` by beamdamp.nonlinear.analyses.nonlinear_frf."""
+    if is_nonlinear(scene.core.law):
+        from beamdamp.nonlinear.analyses import nonlinear_frf
+
+        return nonlinear_frf(scene, beam, outdir)
     from beamdamp.analyses import core_modulus
     from beamdamp.damping import half_power
 
@@ -167,24 +213,12 @@ def run_frf(scene, beam, outdir: Path) -> dict:
 
     csv_path = outdir / "frf.csv"
     H = np.empty((f.size, len(x_out)), dtype=complex)
-    with csv_path.open("w", newline="") as handle, tqdm(
-        total=f.size, desc="frf", unit="freq", disable=None, leave=False
-    ) as bar:
-        writer = csv.writer(handle, lineterminator="\n")
-        header = ["frequency_hz"]
-        for x in x_out:
-            header += [f"re_{x:g}", f"im_{x:g}", f"abs_{x:g}", f"phase_deg_{x:g}"]
-        writer.writerow(header)
+    with FrfCsv(csv_path, x_out) as table, tqdm(total=f.size, desc="frf", unit="freq", disable=None,
+                                                 leave=False) as bar:
         for start in range(0, f.size, _CHUNK):
             chunk = slice(start, min(start + _CHUNK, f.size))
             H[chunk] = response(f[chunk])
-            for fi, h_row in zip(f[chunk], H[chunk]):
-                row = [f"{fi:.10g}"]
-                for h in h_row:
-                    row += [f"{h.real:.10g}", f"{h.imag:.10g}", f"{abs(h):.10g}",
-                            f"{math.degrees(np.angle(h)):.6g}"]
-                writer.writerow(row)
-            handle.flush()
+            table.write(f[chunk], H[chunk])
             bar.update(chunk.stop - chunk.start)
 
     peaks = []
@@ -248,6 +282,10 @@ register_analysis(
         "n_frequencies": Key("int", 1000, at_least(2), "number of frequencies from f_min to f_max"),
         "spacing": Key("str", "linear", one_of("linear", "log"), "spacing of the frequency range"),
         "refine_peaks": Key("bool", True, doc="re-sample each peak finely for the half-power estimate"),
+        "force": Key("float", None, positive, "force amplitude, N (required for a nonlinear core)"),
+        "transient_check": Key("floats", None, positive, "frequencies, Hz, checked with the transient solver "
+                                                         "(nonlinear core)"),
+        "transient_periods": Key("int", 40, at_least(18), "forcing periods of each transient check (10 of ramp)"),
     },
     run_frf,
     "harmonic response: receptance or transmissibility, half-power peaks",

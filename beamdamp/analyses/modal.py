@@ -30,7 +30,8 @@ from pathlib import Path
 import numpy as np
 import scipy.sparse.linalg as sla
 
-from beamdamp.scene import Key, at_least, register_analysis
+from beamdamp.nonlinear.fidelity import is_nonlinear
+from beamdamp.scene import Key, at_least, positive, register_analysis
 
 
 @dataclass
@@ -255,7 +256,33 @@ RIGID_DESCRIPTION = {
 
 
 def run_modal(scene, beam, outdir: Path) -> dict:
-    """The ``modal`` analysis: modes, optional MSE comparison, VTK series and mode-shape plot."""
+    """The ``modal`` analysis: modes, optional MSE comparison, VTK series and mode-shape plot.
+
+    With ``amplitudes`` (m, ``beam.peak_deflection``) each mode gets ``curve`` =
+    [{amplitude, frequency_hz, loss_factor}]: for a linear core law the modes themselves at every
+    amplitude; a hysteretic law (amplitude-dependent: beamdamp.nonlinear.fidelity.is_nonlinear) is
+    answered by beamdamp.nonlinear.analyses.nonlinear_modal (equivalent-linear or transient curves,
+    ``[model] fidelity``)."""
+    if is_nonlinear(scene.core.law):
+        from beamdamp.nonlinear.analyses import nonlinear_modal
+
+        return nonlinear_modal(scene, beam, outdir)
+    summary = linear_modal(scene, beam, outdir)
+    amplitudes = scene.analysis["amplitudes"]
+    if amplitudes:
+        for m in summary["modes"]:
+            m["curve"] = [{"amplitude": a, "frequency_hz": m["frequency_hz"], "loss_factor": m["loss_factor"]}
+                          for a in amplitudes]
+        summary["modes_note"] = ("linear core: frequency_hz and loss_factor do not depend on the "
+                                 "amplitude (modes[i].curve repeats them)")
+        if beam.deflection_warnings(amplitudes):
+            summary.setdefault("warnings", []).extend(beam.deflection_warnings(amplitudes))
+    return summary
+
+
+def linear_modal(scene, beam, outdir: Path) -> dict:
+    """Modes of the beam with the core law's small-amplitude complex modulus (``core_modulus``):
+    the summary entries, VTK series and plot of ``run_modal``."""
     from beamdamp.analyses import core_modulus
 
     G_q = core_modulus(scene, beam)
@@ -316,6 +343,8 @@ register_analysis(
     {
         "modes": Key("int", 6, at_least(1), "number of elastic modes, lowest first"),
         "mse": Key("bool", False, doc="also the modal-strain-energy approximation and its difference"),
+        "amplitudes": Key("floats", None, positive,
+                          "vibration amplitudes, m (tip for a cantilever, else the mode's largest deflection)"),
     },
     run_modal,
     "real or complex modes: frequencies, loss factors, kinds",

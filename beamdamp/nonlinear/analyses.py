@@ -1,13 +1,13 @@
-"""Scene analyses for a nonlinear (granular) core: amplitude-dependent ``modal``, nonlinear ``frf``,
-``sweep`` over a scene parameter, and the ``[model] fidelity`` key.
+"""Analyses of a hysteretic (granular) core: what ``modal`` and ``frf`` (beamdamp.analyses, which
+call these when the core law is amplitude-dependent) do for it, and the ``sweep`` analysis.
 
-- ``modal`` gains ``amplitudes`` (m, ``beam.peak_deflection``: tip of a cantilever, else the
-  mode's largest deflection): for a nonlinear core each mode
-  gets ``curve`` = [{amplitude, frequency_hz, loss_factor}] from the equivalent-linear iteration
-  (beamdamp.nonlinear.equivalent_linear), or from transient free decays with
-  ``fidelity = "transient"``.  Linear cores and scenes without amplitudes run the beam's modal
-  analysis unchanged.
-- ``frf`` gains ``force`` (N): for a nonlinear core, the equivalent-linear harmonic response at
+- ``nonlinear_modal``: with ``amplitudes`` (m, ``beam.peak_deflection``: tip of a cantilever, else
+  the mode's largest deflection) each mode gets ``curve`` = [{amplitude, frequency_hz,
+  loss_factor}] from the model ``[model] fidelity`` picks (beamdamp.nonlinear.fidelity): the
+  small-amplitude perturbation, the equivalent-linear iteration
+  (beamdamp.nonlinear.equivalent_linear) or transient free decays.  Without amplitudes: the
+  modes at the small-amplitude modulus.
+- ``nonlinear_frf``: at the force ``force`` (N), the equivalent-linear harmonic response at
   that force level, (K(G*(|B U|)) - Omega^2 M) U = F b iterated to consistency at each frequency
   (continuation from the previous frequency), half-power peaks of |U|/F, and at the frequencies
   ``transient_check`` (Hz) the steady amplitude of the transient solver for comparison.
@@ -30,17 +30,11 @@ from pathlib import Path
 
 import numpy as np
 
-from beamdamp.analyses import modal as _modal
-from beamdamp.scene import (ANALYSES, MODELS, Key, add_analysis_keys, at_least, one_of, positive,
-                            register_analysis, scene_from_dict)
+from beamdamp.analyses.modal import linear_modal
+from beamdamp.scene import MODELS, Key, at_least, positive, register_analysis, scene_from_dict
 from beamdamp.materials import describe_law
-from beamdamp.nonlinear.fidelity import FIDELITIES, choose, expected_equivalent_linear_error, is_nonlinear
+from beamdamp.nonlinear.fidelity import choose, expected_equivalent_linear_error, is_nonlinear
 from beamdamp.nonlinear.fidelity import xi as xi_of
-
-# ---------------------------------------------------------------------------- fidelity key
-MODELS["beam1d"].keys.setdefault(
-    "fidelity", Key("str", "auto", one_of(*FIDELITIES),
-                    "auto | linear | equivalent-linear | transient (nonlinear cores; see docs/granular-core.md)"))
 
 
 def core_strain_amplitudes(core, shapes, amplitudes) -> np.ndarray:
@@ -56,9 +50,6 @@ def core_strain_amplitudes(core, shapes, amplitudes) -> np.ndarray:
 
 
 # ------------------------------------------------------------------------------ modal
-_linear_modal = _modal.run_modal
-
-
 def transient_curve(core, mode: int, amplitudes, steps_per_period: int = 200, theta: float = 0.005,
                     max_periods: int = 60, settle_periods: float = 3.0, band: float = 5.0):
     """eta and f versus amplitude for one mode from transient free decays (peak envelope,
@@ -107,27 +98,24 @@ def transient_curve(core, mode: int, amplitudes, steps_per_period: int = 200, th
     return all_rows, [picked[a] for a in A if a in picked]
 
 
-def run_modal(scene, beam, outdir: Path) -> dict:
-    """``modal``: the beam's modal analysis, plus amplitude curves for a nonlinear core."""
-    amplitudes = scene.analysis.get("amplitudes")
-    law = scene.core.law
-    if not amplitudes or not is_nonlinear(law):
-        summary = _linear_modal(scene, beam, outdir)
-        if amplitudes and beam.deflection_warnings(amplitudes):
-            summary.setdefault("warnings", []).extend(beam.deflection_warnings(amplitudes))
-        if amplitudes:
-            for m in summary["modes"]:
-                m["curve"] = [{"amplitude": a, "frequency_hz": m["frequency_hz"],
-                               "loss_factor": m["loss_factor"]} for a in amplitudes]
-            summary["modes_note"] = ("linear core: frequency_hz and loss_factor do not depend on the "
-                                     "amplitude (modes[i].curve repeats them)")
-        return summary
+def nonlinear_modal(scene, beam, outdir: Path) -> dict:
+    """``modal`` of a hysteretic core: the modes at the small-amplitude modulus, and with
+    ``amplitudes`` each mode's amplitude curve from the model ``[model] fidelity`` picks."""
     from beamdamp.analyses.modal import solve_modes
     from beamdamp.nonlinear.core import CoreBeam
     from beamdamp.nonlinear.equivalent_linear import amplitude_curves
     from beamdamp.nonlinear.transient import small_amplitude_modulus
 
-    summary = _linear_modal(scene, beam, outdir)
+    amplitudes = scene.analysis["amplitudes"]
+    law = scene.core.law
+    summary = linear_modal(scene, beam, outdir)
+    if not amplitudes:
+        summary["fidelity"] = {
+            "choice": "linear", "requested": scene.model.get("fidelity", "auto"), "xi_range": None,
+            "reason": "no amplitudes asked: the modes of the core at its small-amplitude modulus (the loss "
+                      "factor -> 0 there); analysis.amplitudes gives the curves versus amplitude",
+            "expected_error": {"source": "exact in the limit of a vanishing amplitude"}}
+        return summary
     n_modes = scene.analysis["modes"]
     core = CoreBeam(beam, law)
     linear = solve_modes(beam, small_amplitude_modulus(law, core.w.size), n_modes)
@@ -176,9 +164,7 @@ def run_modal(scene, beam, outdir: Path) -> dict:
     summary["amplitude_definition"] = beam.amplitude_definition
     if beam.deflection_warnings(amplitudes):
         summary.setdefault("warnings", []).extend(beam.deflection_warnings(amplitudes))
-    from beamdamp.runner import fidelity as model_description
-
-    summary["fidelity"] = decision | {"model": model_description(scene, beam)}
+    summary["fidelity"] = decision
     summary["law"] = describe_law(law)
     summary["core_material"] = {k: v for k, v in scene.core.params.items() if isinstance(v, (int, float, str, dict))}
     files = list(summary.get("files", []))
@@ -201,17 +187,7 @@ def run_modal(scene, beam, outdir: Path) -> dict:
     return summary
 
 
-ANALYSES["modal"].run = run_modal
-add_analysis_keys("modal", {
-    "amplitudes": Key("floats", None, positive,
-                      "vibration amplitudes, m (tip for a cantilever, else the mode's largest deflection)"),
-})
-
-
 # -------------------------------------------------------------------------------- frf
-_linear_frf = ANALYSES["frf"].run
-
-
 def equivalent_linear_frf(core, f_hz, load, out_op, force: float, tol: float = 1e-8,
                           max_iter: int = 300, relax: float = 0.5):
     """Harmonic response U(Omega) at force amplitude ``force`` (N) with G* from |B U| per point.
@@ -243,19 +219,18 @@ def equivalent_linear_frf(core, f_hz, load, out_op, force: float, tol: float = 1
     return H, gmax, its
 
 
-def run_frf(scene, beam, outdir: Path) -> dict:
-    """``frf``: the beam's FRF; for a nonlinear core at ``force`` N, the equivalent-linear one."""
+def nonlinear_frf(scene, beam, outdir: Path) -> dict:
+    """``frf`` of a hysteretic core: the equivalent-linear receptance at the force ``force`` (N),
+    its half-power peaks and the ``transient_check`` comparisons (module docstring)."""
     p = scene.analysis
     law = scene.core.law
-    if not is_nonlinear(law):
-        return _linear_frf(scene, beam, outdir)
     if p.get("force") is None:
         raise ValueError("analysis.force (N) is required for the FRF of a nonlinear core: the "
                          "response depends on the force level")
     if p["excitation"] != "force":
         raise ValueError("analysis.excitation must be 'force' for a nonlinear core (base excitation: "
                          "use a transient with kind = 'base-acceleration')")
-    from beamdamp.analyses.frf import frequency_grid
+    from beamdamp.analyses.frf import FrfCsv, frequency_grid
     from beamdamp.damping import half_power
     from beamdamp.nonlinear.core import CoreBeam
 
@@ -271,15 +246,8 @@ def run_frf(scene, beam, outdir: Path) -> dict:
     F = p["force"]
     H, gmax, its = equivalent_linear_frf(core, f, load, out_op, F)
     outdir = Path(outdir)
-    with (outdir / "frf.csv").open("w", newline="") as handle:
-        writer = csv.writer(handle, lineterminator="\n")
-        header = ["frequency_hz"] + [c for x in x_out for c in (f"abs_{x:g}", f"phase_deg_{x:g}")] + ["gamma_max"]
-        writer.writerow(header)
-        for i, fi in enumerate(f):
-            row = [f"{fi:.10g}"]
-            for j in range(len(x_out)):
-                row += [f"{abs(H[i, j]):.10g}", f"{math.degrees(np.angle(H[i, j])):.6g}"]
-            writer.writerow(row + [f"{gmax[i]:.6g}"])
+    with FrfCsv(outdir / "frf.csv", x_out) as table:
+        table.write(f, H, gmax)
     peaks = [{"response_at": x_out[0], **pk} for pk in half_power(f, np.abs(H[:, 0]), n_peaks=len(f))]
     check = []
     if p.get("transient_check"):
@@ -323,14 +291,6 @@ def run_frf(scene, beam, outdir: Path) -> dict:
         "law": describe_law(law), "files": files,
         "iterations_max": int(its.max()),
     }
-
-
-ANALYSES["frf"].run = run_frf
-add_analysis_keys("frf", {
-    "force": Key("float", None, positive, "force amplitude, N (required for a nonlinear core)"),
-    "transient_check": Key("floats", None, positive, "frequencies, Hz, checked with the transient solver"),
-    "transient_periods": Key("int", 40, at_least(18), "forcing periods of each transient check (10 of ramp)"),
-})
 
 
 # ------------------------------------------------------------------------------ sweep
@@ -412,16 +372,13 @@ def run_sweep(scene, beam, outdir: Path) -> dict:
     xis = [r["xi"] for r in rows if "xi" in r]
     nonlinear = bool(xis) or is_nonlinear(scene.core.law)
     requested = scene.model.get("fidelity", "auto")
-    from beamdamp.runner import fidelity as model_description
-
     fidelity = {"requested": requested,
                 "choice": "equivalent-linear" if nonlinear else "linear",
                 "reason": ("each value's modal loss factor at target_amplitude from the equivalent-linear "
                            "iteration" if nonlinear else "the core law is linear: the complex modes are exact"),
                 "xi_range": [min(xis), max(xis)] if xis else None,
                 "expected_error": (expected_equivalent_linear_error(min(xis), max(xis)) if xis else
-                                   {"loss_factor": 0.0, "frequency": 0.0, "source": "exact"}),
-                "model": model_description(scene, beam)}
+                                   {"loss_factor": 0.0, "frequency": 0.0, "source": "exact"})}
     if requested not in ("auto", fidelity["choice"]):
         fidelity["reason"] += f" (fidelity = {requested!r} does not apply to a sweep)"
     outdir = Path(outdir)

@@ -39,6 +39,7 @@ FIDELITIES = ("auto", "linear", "equivalent-linear", "transient")
 CHOICES = ("small-amplitude",) + FIDELITIES[1:]   # auto picks one of these
 TARGET = 0.02            # accuracy target of "auto" (relative, on eta and f)
 TRADE_FILE = Path(__file__).with_name("trade.json")
+TRADE_FORMAT = "beamdamp-trade/1"
 
 
 def threshold(law, gamma_a) -> np.ndarray | None:
@@ -68,11 +69,18 @@ def is_nonlinear(law) -> bool:
     return hasattr(law, "update") and (hasattr(law, "mu_D") or bool(getattr(law, "hysteretic", False)))
 
 
-def load_trade() -> list[dict]:
-    """The measured equivalent-linear vs transient differences: xi bins (xi_lo, xi_hi, d_eta, d_f)."""
-    if not TRADE_FILE.is_file():
+def load_trade(path=TRADE_FILE) -> list[dict]:
+    """The measured equivalent-linear vs transient differences: xi bins (xi_lo, xi_hi, d_eta, d_f)
+    of trade.json (``TRADE_FORMAT``: rows, settings, and the provenance of the measurement: command,
+    commit, date; written by benchmarks/bench_granular.py ``trade_table``)."""
+    path = Path(path)
+    if not path.is_file():
         return []
-    return json.loads(TRADE_FILE.read_text()).get("rows", [])
+    data = json.loads(path.read_text())
+    if data.get("format") != TRADE_FORMAT:
+        raise ValueError(f"{path}: format must be {TRADE_FORMAT!r} (got {data.get('format')!r}); "
+                         "regenerate it with python benchmarks/bench_granular.py --trade-only")
+    return data["rows"]
 
 
 def expected_equivalent_linear_error(xi_min: float, xi_max: float) -> dict:

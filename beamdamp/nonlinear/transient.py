@@ -43,18 +43,16 @@ Example::
 
 from __future__ import annotations
 
-import csv
+import bisect
 import math
-import sys
 import time
-import zipfile
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from constitutive.files import write_atomic
-
 from beamdamp.newmark import ENERGY_FIELDS, NewtonDivergence
+from beamdamp.nonlinear.recorders import RECORDED
 from beamdamp.signals import StopSignal
 from beamdamp.scene import Key, at_least, check_table, in_range, one_of, positive, register_analysis
 
@@ -169,8 +167,9 @@ def linear_shape(beam, law, mode: int):
     return phi / w_ref, float(modes.frequency_hz[mode - 1])
 
 
-def build_excitation(beam, law, exc: dict):
-    """(u0, v0, force(t) or None, excitation frequency Hz, description) of an excitation table."""
+def build_excitation(beam, law, exc: dict, duration: float):
+    """(u0, v0, force(t) or None, excitation frequency Hz, description) of an excitation table
+    (``check_excitation``); ``duration`` (s): the time over which a sweep spans its frequencies."""
     n = beam.n
     L = beam.length
     kind = exc["kind"]
@@ -198,8 +197,7 @@ def build_excitation(beam, law, exc: dict):
     if kind == "sine-sweep":
         load = beam.point_force(x) * exc["force"]
         f0, f1s = exc["f_start"], exc["f_end"]
-        T = exc["_duration"]
-        rate = (f1s - f0) / T
+        rate = (f1s - f0) / duration
         return (zero, zero, lambda t: load * math.sin(2 * math.pi * (f0 * t + 0.5 * rate * t * t)),
                 max(f0, f1s), f"sweep {f0:g} -> {f1s:g} Hz, {exc['force']:g} N at x = {x:g} m")
     # impulse: half-sine pulse of area `impulse`
@@ -299,193 +297,47 @@ def forced_response(core, load, out_op, force: float, f_hz: float, periods: int 
 
 
 # ----------------------------------------------------------------------------- run
-_NM_FIELDS = ("t", "u", "v", "a", "f_ext", "f_int", "dissipated0", "n_newton_total", "n_substeps")
-# the longest run of steps in one compiled call: the progress bar and the CSV advance per chunk
+# the longest run of steps in one compiled call: the recorders and the progress advance per chunk
 CHUNK_STEPS = 500
-# the accounts recorded at every step (simulate's "E" columns and the CSV's energy columns)
-_RECORDED = ("work_in", "kinetic", "elastic", "dissipated", "algorithmic")
 
 
-def save_checkpoint(path, nm, j: int, dt: float, n_steps: int, arrays: dict) -> None:
-    """Everything needed to continue a run after step j (npz, written atomically)."""
-    data = {f"nm_{k}": np.asarray(getattr(nm, k)) for k in _NM_FIELDS}
-    data.update({f"acc_{k}": np.asarray(getattr(nm.acc, k)) for k in ENERGY_FIELDS})
-    data.update({f"state_{k}": np.asarray(v) for k, v in nm.state._asdict().items()})
-    data.update({f"rec_{k}": v[: j + 1] if k != "newton" else v[:j] for k, v in arrays.items()})
-    data.update(step=np.asarray(j), dt=np.asarray(dt), n_steps=np.asarray(n_steps))
-    write_atomic(path, lambda handle: np.savez(handle, **data))
+@dataclass
+class History:
+    """What ``simulate`` records, row j at step j (time t_j): ``t`` (s), ``w`` (n+1, k) the probes'
+    deflections (m), ``energy`` (n+1, 5) the accounts of RECORDED (J), ``gamma_point`` and
+    ``tau_point`` (Pa) at the core point followed (0 without one), ``newton`` (n,) iterations of
+    each step."""
+
+    t: np.ndarray
+    w: np.ndarray
+    energy: np.ndarray
+    gamma_point: np.ndarray
+    tau_point: np.ndarray
+    newton: np.ndarray
+
+    @classmethod
+    def empty(cls, n_steps: int, k: int) -> "History":
+        return cls(np.empty(n_steps + 1), np.empty((n_steps + 1, k)), np.empty((n_steps + 1, len(RECORDED))),
+                   np.zeros(n_steps + 1), np.zeros(n_steps + 1), np.zeros(n_steps, dtype=np.int32))
+
+    def arrays(self) -> dict:
+        """The arrays by their checkpoint names."""
+        return {"T": self.t, "W": self.w, "E": self.energy, "gp": self.gamma_point, "tp": self.tau_point,
+                "newton": self.newton}
 
 
-def load_checkpoint(path, nm, dt: float, n_steps: int, arrays: dict) -> tuple[int, float]:
-    """Restore nm and the recorded arrays from a checkpoint; returns (the step it ended at, its
-    time step).  The time step must agree to 1e-9 (an "auto" step comes from an eigensolver whose
-    last digits may differ with another scipy or LAPACK; the checkpoint's own value is then used,
-    bit for bit).  A damaged file is a ValueError naming it."""
-    try:
-        with np.load(path) as archive:
-            data = {k: archive[k] for k in archive.files}
-        float(data["dt"]), int(data["n_steps"]), int(data["step"])
-    except (zipfile.BadZipFile, EOFError, KeyError, ValueError, OSError) as error:
-        # a run killed while the file was copied, or another file: say which, not a zip traceback
-        raise ValueError(f"{path}: damaged or not a transient checkpoint ({type(error).__name__}: {error}); "
-                         "it cannot be resumed: run again with --force") from None
-    if abs(float(data["dt"]) - dt) > 1e-9 * dt or int(data["n_steps"]) != n_steps:
-        raise ValueError(f"{path}: cannot resume: the checkpoint has time_step = {float(data['dt']):g} s "
-                         f"and {int(data['n_steps'])} steps, the scene {dt:g} s and {n_steps}")
-    for k in _NM_FIELDS:
-        v = data[f"nm_{k}"]
-        setattr(nm, k, v.copy() if v.ndim else v.item())
-    for k in ENERGY_FIELDS:
-        setattr(nm.acc, k, float(data[f"acc_{k}"]))
-    # M v of the restored velocity: the energy-consistent scheme books theta dv.M dv from it
-    # (the same product as an uninterrupted run's, so the accounts repeat bit for bit)
-    nm._Mv = nm.s.M @ nm.v
-    fields = {k[len("state_"):]: data[k].copy() for k in data if k.startswith("state_")}
-    nm.state = type(nm.state)(**fields)
-    j = int(data["step"])
-    for k, v in arrays.items():
-        rec = data[f"rec_{k}"]
-        v[: rec.shape[0]] = rec
-    return j, float(data["dt"])
+@dataclass
+class Run:
+    """The loop's state as recorders see it (beamdamp.nonlinear.recorders): ``step`` steps done,
+    ``start_step`` the step the run started from (a checkpoint's on a resume)."""
 
-
-def simulate(core, u0, v0, force, dt: float, n_steps: int, alpha: float = -0.05, theta: float | None = None,
-             rtol: float = 1e-7, probes=None, point: int | None = None, frames: int = 0, on_frame=None,
-             csv_path=None, progress: bool = False, checkpoint=None, checkpoint_every: int = 0,
-             resume: bool = False, error_tol: float | None = None) -> dict:
-    """Run the time integration and collect histories (the numerical core of ``run_transient``).
-
-    ``probes``: sparse (k, n) operator of recorded deflections; ``point``: index of the core
-    quadrature point whose (gamma, tau, dissipation) history is kept; ``on_frame(step, t, u, state)``
-    called at ``frames`` evenly spaced steps; ``csv_path``: rows are written as the run goes
-    (flushed every 1000); ``checkpoint``: npz path written every ``checkpoint_every`` steps and at
-    the end; ``resume``: continue from that checkpoint (same dt and n_steps) instead of t = 0;
-    ``error_tol``: adaptive sub-stepping on the Zienkiewicz-Xie local error estimate (newmark).
-    Returns dict of arrays t, w (n_rec, k), energies, gamma_point, tau_point, newton, the final
-    Newmark, wall time and the step the run started from.
-    The energy-consistent scheme with fixed steps on a Dahl-family or linear core runs in compiled
-    chunks of steps (``Newmark.advance``, chunks end at frames and checkpoints); other cases, and
-    a step that needs halving, step by step.
-    """
-    from beamdamp.newmark import Newmark, energy_consistent, hht
-
-    scheme = hht(alpha) if theta is None else energy_consistent(theta)
-    nm = Newmark(core.structure(), u0, v0, state0=core.initial_state(), force=force,
-                 scheme=scheme, rtol=rtol, error_tol=error_tol)
-    k = 0 if probes is None else probes.shape[0]
-    arrays = {"T": np.empty(n_steps + 1), "W": np.empty((n_steps + 1, k)), "E": np.empty((n_steps + 1, len(_RECORDED))),
-              "gp": np.zeros(n_steps + 1), "tp": np.zeros(n_steps + 1),
-              "newton": np.zeros(n_steps, dtype=np.int32)}
-    T, Wt, E, gp, tp, newton = (arrays[x] for x in ("T", "W", "E", "gp", "tp", "newton"))
-    frames = min(frames, n_steps + 1)   # more frames than steps is one per step (not a 1e9-entry grid)
-    frame_steps = set(np.linspace(0, n_steps, frames).round().astype(int).tolist()) if frames > 0 else set()
-    j0 = 0
-    if resume:
-        if checkpoint is None or not Path(checkpoint).is_file():
-            raise FileNotFoundError(2, "no checkpoint to resume from", str(checkpoint))
-        j0, dt = load_checkpoint(checkpoint, nm, dt, n_steps, arrays)
-    tau_fn = _point_stress(core, point)
-
-    def row(j):
-        return ([f"{T[j]:.9g}"] + [f"{x:.9g}" for x in Wt[j]] + [f"{x:.9g}" for x in E[j]]
-                + ([f"{gp[j]:.9g}", f"{tp[j]:.9g}"] if point is not None else ["", ""]))
-
-    handle = writer = None
-    if csv_path is not None:
-        handle = open(csv_path, "w", newline="")
-        writer = csv.writer(handle, lineterminator="\n")
-        writer.writerow(["t_s"] + [f"w_{j}_m" for j in range(k)] +
-                        [f"{x}_J" for x in _RECORDED] + ["gamma_point", "tau_point_Pa"])
-        for j in range(j0):             # the rows of the run resumed from
-            writer.writerow(row(j))
-
-    def fill(j):                        # row j of the histories from the current state
-        T[j] = nm.t
-        if k:
-            Wt[j] = probes @ nm.u
-        a = nm.acc
-        E[j] = [getattr(a, x) for x in _RECORDED]
-        if point is not None:
-            gp[j] = nm.state.gamma[point]
-            tp[j] = tau_fn(nm.state)
-
-    def emit(j):                        # row j (filled) to the CSV; a frame if j is the current step
-        if writer is not None:
-            writer.writerow(row(j))
-            if j % 1000 == 0:
-                handle.flush()
-        if j in frame_steps and on_frame is not None:
-            on_frame(j, nm.t, nm.u, nm.state)
-
-    # the compiled path runs chunks of steps that end at every frame and checkpoint
-    marks = set(frame_steps) | {n_steps}
-    if checkpoint is not None and checkpoint_every:
-        marks |= set(range(checkpoint_every, n_steps, checkpoint_every))
-    marks = np.array(sorted(marks))
-    energy_columns = [ENERGY_FIELDS.index(x) for x in _RECORDED]
-
-    def compiled_chunk(j):
-        """Steps j+1 .. (the next mark, at most CHUNK_STEPS on) in one compiled call; steps done."""
-        stop = min(int(marks[np.searchsorted(marks, j, side="right")]), j + CHUNK_STEPS)
-        rec = nm.advance(dt, stop - j, point=-1 if point is None else point)
-        d = rec["newton"].size
-        rows = slice(j + 1, j + 1 + d)
-        T[rows] = rec["t"]
-        if k:
-            Wt[rows] = (probes @ rec["u"].T).T
-        E[rows] = rec["energy"][:, energy_columns]
-        if point is not None:
-            gp[rows], tp[rows] = rec["gamma"], rec["tau"]
-        newton[j:j + d] = rec["newton"]
-        for jj in range(j + 1, j + 1 + d):
-            emit(jj)
-        return d, stop
-
-    from beamdamp.output.progress import Progress
-
-    if progress and nm.compiled and not kernels_cached():
-        print("transient: compiling kernels (first run, ~30 s)", file=sys.stderr, flush=True)
-    bar = Progress(n_steps, "transient", "step", initial=j0, enabled=progress)
-    stop_signal = StopSignal()
-    t0 = time.perf_counter()
-    j = j0
-    try:
-        stop_signal.install()
-        fill(j0)
-        emit(j0)
-        first = None                    # (seconds, steps) of the first call: compiles on a first run
-        while j < n_steps:
-            if stop_signal.received:
-                raise _interrupted(stop_signal.received, j, n_steps, nm.t, checkpoint,
-                                   lambda: _checkpoint_now(checkpoint, handle, nm, j, dt, n_steps, arrays))
-            j_before = j
-            stop = j + 1
-            if nm.compiled:
-                d, stop = compiled_chunk(j)
-                j += d
-            if j < stop:                # no compiled path, or a step that needs halving
-                newton[j] = nm.step(dt)
-                fill(j + 1)
-                emit(j + 1)
-                j += 1
-            if checkpoint is not None and checkpoint_every and j % checkpoint_every == 0:
-                handle is not None and handle.flush()
-                save_checkpoint(checkpoint, nm, j, dt, n_steps, arrays)
-            if first is None:
-                first = (time.perf_counter() - t0, j - j0)
-            bar.update(j - j_before)
-        if checkpoint is not None:
-            save_checkpoint(checkpoint, nm, n_steps, dt, n_steps, arrays)
-    finally:
-        stop_signal.restore()
-        bar.close()
-        if handle is not None:
-            handle.close()
-    wall = time.perf_counter() - t0
-    return {"t": T, "w": Wt, **{x: E[:, i] for i, x in enumerate(_RECORDED)},
-            "gamma_point": gp, "tau_point": tp, "newton": newton,
-            "newmark": nm, "wall_s": wall, "resumed_from_step": j0,
-            "first_call_s": first[0] if first else 0.0, "first_call_steps": first[1] if first else 0}
+    nm: object
+    dt: float
+    n_steps: int
+    history: History
+    point: int | None
+    step: int = 0
+    start_step: int = 0
 
 
 class Interrupted(KeyboardInterrupt):
@@ -497,20 +349,116 @@ class Interrupted(KeyboardInterrupt):
         self.step, self.checkpoint = step, checkpoint
 
 
-def _checkpoint_now(checkpoint, handle, nm, j, dt, n_steps, arrays) -> None:
-    if handle is not None:
-        handle.flush()
-    if checkpoint is not None:
-        save_checkpoint(checkpoint, nm, j, dt, n_steps, arrays)
+def simulate(core, u0, v0, force, dt: float, n_steps: int, alpha: float = -0.05, theta: float | None = None,
+             rtol: float = 1e-7, error_tol: float | None = None, probes=None, point: int | None = None,
+             recorders=(), resume=None) -> dict:
+    """Integrate M a + f_int(u, history) = f(t) over ``n_steps`` steps of ``dt`` (s) from (u0, v0)
+    and return the histories: the energy-consistent scheme with numerical damping ``theta``, or
+    HHT-alpha (``alpha``) when ``theta`` is None; Newton to ``rtol``; ``error_tol``: adaptive
+    sub-stepping on the Zienkiewicz-Xie local error estimate (beamdamp.newmark).
 
+    ``probes``: sparse (k, n) operator of the recorded deflections; ``point``: the core quadrature
+    point whose (gamma, tau) history is kept; ``recorders``: observers told of every new row
+    (beamdamp.nonlinear.recorders: CSV, VTK frames, checkpoint, progress); ``resume``: a checkpoint
+    (``recorders.Checkpoint``'s file, same dt and n_steps) to continue from instead of t = 0.
+    SIGINT/SIGTERM stop the run between two chunks: the recorders are told (a checkpoint is
+    written) and ``Interrupted`` is raised.
+    The stepper runs compiled chunks of steps (``Newmark.advance``, ending at the recorders'
+    stops) where it can, and single ``Newmark.step`` calls elsewhere (a step that needs halving).
 
-def _interrupted(name: str, j: int, n_steps: int, t: float, checkpoint, write) -> Interrupted:
-    """Write the checkpoint at step j and the exception that reports it."""
-    write()
-    where = (f"checkpoint {checkpoint} written" if checkpoint is not None
-             else "no checkpoint (checkpoint_every = 0): the run starts again from t = 0")
-    return Interrupted(f"interrupted ({name}) at step {j} of {n_steps} (t = {t:.6g} s); {where}", j,
-                       checkpoint)
+    Returns {t, w (n+1, k), work_in, kinetic, elastic, dissipated, algorithmic, gamma_point,
+    tau_point, newton, newmark (the final Newmark), wall_s, resumed_from_step, first_call_s,
+    first_call_steps}.
+
+    Example::
+
+        res = simulate(core, shape * 1e-3, 0 * shape, None, 1 / (200 * f), 4000, theta=0.005, probes=P)
+        envelope_decay(res["t"], res["w"][:, 0])
+    """
+    from beamdamp.newmark import Newmark, energy_consistent, hht
+
+    scheme = hht(alpha) if theta is None else energy_consistent(theta)
+    nm = Newmark(core.structure(), u0, v0, state0=core.initial_state(), force=force,
+                 scheme=scheme, rtol=rtol, error_tol=error_tol)
+    k = 0 if probes is None else probes.shape[0]
+    h = History.empty(n_steps, k)
+    run = Run(nm, dt, n_steps, h, point)
+    if resume is not None:
+        from beamdamp.nonlinear.recorders import load_checkpoint
+
+        run.step, run.dt = load_checkpoint(resume, nm, dt, n_steps, h)
+        run.start_step = run.step
+    dt, j0 = run.dt, run.step
+    law = core.law
+    energy_columns = [ENERGY_FIELDS.index(x) for x in RECORDED]
+
+    def fill(j):                        # row j of the histories from the current state
+        h.t[j] = nm.t
+        if k:
+            h.w[j] = probes @ nm.u
+        h.energy[j] = [getattr(nm.acc, x) for x in RECORDED]
+        if point is not None:
+            h.gamma_point[j] = nm.state.gamma[point]
+            h.tau_point[j] = np.ravel(law.update(nm.state, nm.state.gamma, check=False)[0])[point]
+
+    marks = sorted(set().union(*(r.stops(n_steps) for r in recorders)) | {n_steps})
+    at_mark = set(marks)
+    stop_signal = StopSignal()
+    completed = False
+    t0 = time.perf_counter()
+    j = j0
+    try:
+        stop_signal.install()
+        fill(j0)
+        for r in recorders:
+            r.start(run)
+        if j0 in at_mark:
+            for r in recorders:
+                r.mark(run)
+        first = None                    # (seconds, steps) of the first call: compiles on a first run
+        while j < n_steps:
+            if stop_signal.received:
+                written = [c for c in (r.interrupt(run) for r in recorders) if c is not None]
+                where = (f"checkpoint {written[0]} written" if written
+                         else "no checkpoint (checkpoint_every = 0): the run starts again from t = 0")
+                raise Interrupted(f"interrupted ({stop_signal.received}) at step {j} of {n_steps} "
+                                  f"(t = {nm.t:.6g} s); {where}", j, written[0] if written else None)
+            j_before = j
+            stop = min(marks[bisect.bisect_right(marks, j)], j + CHUNK_STEPS)
+            if nm.compiled:             # steps j+1 .. stop in one compiled call (or fewer)
+                rec = nm.advance(dt, stop - j, point=-1 if point is None else point)
+                d = rec["newton"].size
+                rows = slice(j + 1, j + 1 + d)
+                h.t[rows] = rec["t"]
+                if k:
+                    h.w[rows] = (probes @ rec["u"].T).T
+                h.energy[rows] = rec["energy"][:, energy_columns]
+                if point is not None:
+                    h.gamma_point[rows], h.tau_point[rows] = rec["gamma"], rec["tau"]
+                h.newton[j:j + d] = rec["newton"]
+                j += d
+            if j < stop:                # no compiled path, or a step that needs halving
+                h.newton[j] = nm.step(dt)
+                fill(j + 1)
+                j += 1
+            run.step = j
+            for r in recorders:
+                r.record(run, j_before + 1, j)
+            if j in at_mark:
+                for r in recorders:
+                    r.mark(run)
+            if first is None:
+                first = (time.perf_counter() - t0, j - j0)
+        completed = True
+    finally:
+        stop_signal.restore()
+        for r in recorders:
+            r.close(run, completed)
+    wall = time.perf_counter() - t0
+    return {"t": h.t, "w": h.w, **{x: h.energy[:, i] for i, x in enumerate(RECORDED)},
+            "gamma_point": h.gamma_point, "tau_point": h.tau_point, "newton": h.newton,
+            "newmark": nm, "wall_s": wall, "resumed_from_step": j0,
+            "first_call_s": first[0] if first else 0.0, "first_call_steps": first[1] if first else 0}
 
 
 def kernels_cached(where=None) -> bool:
@@ -538,60 +486,22 @@ def _ms_per_step(res) -> float:
     return 1e3 * res["wall_s"] / max(steps, 1)
 
 
-def _point_stress(core, point):
-    """tau(state) at one quadrature point: tau = tau_D + G_E gamma + G_NL gamma^3 for a Dahl law."""
-    if point is None:
-        return lambda state: 0.0
-    law = core.law
-
-    def tau(state):
-        if not hasattr(law, "G_E"):     # any other law: its stress at the committed strain
-            return float(np.ravel(law.update(state, state.gamma, check=False)[0])[point])
-        g = state.gamma[point]
-        return float(state.tau_D[point] + (law.G_E + getattr(law, "G_NL", 0.0) * g * g) * g)
-
-    return tau
-
-
-def write_frame(outdir: Path, beam, step: int, u, tau_q, diss_q) -> Path:
-    """One VTK frame of the deformed section: displacement, core shear strain, the law's shear
-    stress and the accumulated dissipation density (J/m^3) per core cell (the beam's section
-    writer ``beamdamp.output.vtk.write_vtu`` with the quadrature-point values as ``core_data``)."""
-    from beamdamp.output.vtk import write_vtu
-
-    folder = Path(outdir) / "transient"
-    folder.mkdir(parents=True, exist_ok=True)
-    return write_vtu(folder / f"frame_{step:08d}.vtu", beam, u,
-                     core_data={"core_shear_stress": tau_q, "core_dissipation_density": diss_q})
-
-
-def write_frame_series(outdir: Path, dt: float) -> list[Path]:
-    """transient.pvd over every frame file present (time = step x dt)."""
-    from beamdamp.output.vtk import write_pvd
-
-    files = sorted((Path(outdir) / "transient").glob("frame_*.vtu"))
-    entries = [(int(f.stem.split("_")[1]) * dt, f"transient/{f.name}") for f in files]
-    return files + [write_pvd(Path(outdir) / "transient.pvd", entries)]
-
-
 def run_transient(scene, beam, outdir: Path) -> dict:
     """The ``transient`` analysis (module docstring): CSV, VTK frames, PNGs, summary dict."""
-    from beamdamp.damping import envelope_decay
     from beamdamp.nonlinear.core import CoreBeam
-    from beamdamp.materials import describe_law
+    from beamdamp.nonlinear.recorders import Checkpoint, ProgressBar, TransientCsv, VtkFrames
 
-    p = dict(scene.analysis)
+    p = scene.analysis
     exc = check_excitation(p["excitation"])
-    exc["_duration"] = p["duration"]
     law = scene.core.law
     if not hasattr(law, "update"):
         raise ValueError(f"materials.{scene.layers['core'].material}: the core law has no time-domain "
                          "update; a transient needs a dahl, file, granular or elastic core")
     core = CoreBeam(beam, law)
-    u0, v0, force, f_exc, what = build_excitation(beam, law, exc)
+    u0, v0, force, f_exc, what = build_excitation(beam, law, exc, p["duration"])
     dt = choose_time_step(p, f_exc)
-    step_warnings = check_time_step(dt, p["duration"], f_exc,
-                                    p["theta"] if p["scheme"] == "energy-consistent" else None)
+    theta = p["theta"] if p["scheme"] == "energy-consistent" else None
+    warnings = check_time_step(dt, p["duration"], f_exc, theta)
     n_steps = int(math.ceil(p["duration"] / dt - 1e-9))
     if n_steps < 1:
         raise ValueError(f"analysis.duration = {p['duration']} s is shorter than one time step ({dt:g} s)")
@@ -604,25 +514,19 @@ def run_transient(scene, beam, outdir: Path) -> dict:
     for x in x_out:
         if not 0.0 <= x <= beam.length:
             raise ValueError(f"analysis.response_at must lie in [0, {beam.length}] m (got {x})")
-    probes = beam.deflection_operator(x_out)
     # the core point with the largest strain in the excited shape (the loop worth looking at)
     shape = u0 if np.any(u0) else (v0 if np.any(v0) else linear_shape(beam, law, 1)[0])
     point = int(np.argmax(np.abs(core.gamma(shape))))
     outdir = Path(outdir)
-    vtk = scene.output["vtk"] and p["vtk_frames"] > 0
-
-    def on_frame(step, t, u, state):
-        tau = law.update(state, state.gamma)[0]
-        write_frame(outdir, beam, step, u, np.asarray(tau), np.asarray(state.dissipated))
-
-    theta = p["theta"] if p["scheme"] == "energy-consistent" else None
     checkpoint = outdir / "transient_checkpoint.npz"
+    frames = VtkFrames(outdir, beam, law, p["vtk_frames"]) if scene.output["vtk"] and p["vtk_frames"] > 0 else None
+    recorders = [TransientCsv(outdir / "transient.csv")] + ([frames] if frames else []) + (
+        [Checkpoint(checkpoint, p["checkpoint_every"])] if p["checkpoint_every"] else []) + (
+        [ProgressBar()] if p["progress"] else [])
     try:
         res = simulate(core, u0, v0, force, dt, n_steps, alpha=p["alpha"], theta=theta, rtol=p["rtol"],
-                       probes=probes, point=point, frames=p["vtk_frames"] if vtk else 0, on_frame=on_frame,
-                       csv_path=outdir / "transient.csv", progress=p["progress"],
-                       checkpoint=checkpoint if p["checkpoint_every"] else None,
-                       checkpoint_every=p["checkpoint_every"], resume=p["resume"], error_tol=p["error_tol"])
+                       error_tol=p["error_tol"], probes=beam.deflection_operator(x_out), point=point,
+                       recorders=recorders, resume=checkpoint if p["resume"] else None)
     except NewtonDivergence as error:     # the scene's step or tolerance, not a bug: one line naming them
         raise ValueError(f"analysis: {error} (analysis.time_step = {p['time_step']}, steps_per_period = "
                          f"{p['steps_per_period']}, rtol = {p['rtol']:g})") from None
@@ -632,14 +536,42 @@ def run_transient(scene, beam, outdir: Path) -> dict:
         how = (f"`beamdamp simulate {scene.source} -o {outdir} --resume`" if scene.source is not None
                else f"beamdamp.run(scene, {str(outdir)!r}, resume=True)")
         raise Interrupted(f"{stop}; resume with {how}", stop.step, stop.checkpoint) from None
+    summary = run_summary(scene, beam, res, exc, what, dt, f_exc, point, x_out)
+    if exc["kind"] == "initial-deflection":
+        warnings += beam.deflection_warnings([exc["amplitude"]])
+    elif exc["kind"] == "initial-velocity":        # deflection amplitude ~ v / omega
+        warnings += beam.deflection_warnings([exc["amplitude"] / (2 * math.pi * f_exc)])
+    if summary["energy"]["balance_error"] > 5e-3:
+        warnings.append(f"energy balance error {summary['energy']['balance_error']:.2%} > 0.5 %: "
+                        "reduce time_step (or raise steps_per_period)")
+    summary |= POST_PROCESS[exc["kind"]](res, exc, f_exc, p["duration"], warnings)
+    if warnings:
+        summary["warnings"] = warnings
+    files = [outdir / "transient.csv"]
+    if p["checkpoint_every"]:
+        files.append(checkpoint)
+        summary["resumed_from_step"] = res["resumed_from_step"]
+    if frames:
+        files += frames.files
+    if scene.output["plots"]:
+        files += transient_plots(outdir, res, summary.get("decay", []), exc["kind"], float(beam.x_core[point]))
+    summary["files"] = [str(Path(f).relative_to(outdir)) for f in files]
+    return summary
+
+
+def run_summary(scene, beam, res, exc, what, dt, f_exc, point, x_out) -> dict:
+    """The summary entries every transient has: excitation, step, scheme, Newton, timing, energy
+    accounts, core point, law and fidelity."""
+    from beamdamp.materials import describe_law
+    from beamdamp.nonlinear.fidelity import choose
+
     nm = res["newmark"]
-    energy = nm.energy().as_dict()
-    t, w_ref = res["t"], res["w"][:, 0]
-    summary = {
-        "excitation": {k: v for k, v in exc.items() if not k.startswith("_")},
+    gamma_peak = float(np.max(np.abs(res["gamma_point"])))
+    return {
+        "excitation": exc,
         "excitation_description": what,
         "time_step_s": dt,
-        "steps": n_steps,
+        "steps": int(res["newton"].size),
         "scheme": nm.scheme.name,
         "newton_iterations_mean": float(res["newton"].mean()),
         "newton_iterations_max": int(res["newton"].max()),
@@ -651,82 +583,84 @@ def run_transient(scene, beam, outdir: Path) -> dict:
         "timing_note": "ms_per_step: wall time per step after the first call (a chunk of up to "
                        f"{CHUNK_STEPS} compiled steps, or one step), which also compiles the kernels on a "
                        "first run (first_call_s); wall_s: the whole run",
-        "energy": energy,
+        "energy": nm.energy().as_dict(),
         "energy_note": "work_in = initial energy + work of the load; elastic = faces + core free energy; "
                        "dissipated = core hysteresis; algorithmic = the scheme's own damping of "
                        "unresolved modes (theta dv.M dv); balance_error = |work_in - (kinetic + elastic + "
                        "dissipated + algorithmic)| / work_in",
         "core_point": {"x": float(beam.x_core[point]), "index": point},
         "response_at": x_out,
-        "law": describe_law(law),
+        "law": describe_law(scene.core.law),
+        "fidelity": choose(scene.core.law, [gamma_peak] if gamma_peak > 0 else [np.inf], "transient",
+                           scene.model.get("fidelity", "auto")),
     }
-    if exc["kind"] == "initial-deflection":
-        step_warnings += beam.deflection_warnings([exc["amplitude"]])
-    elif exc["kind"] == "initial-velocity":        # deflection amplitude ~ v / omega
-        step_warnings += beam.deflection_warnings([exc["amplitude"] / (2 * math.pi * f_exc)])
-    if step_warnings:
-        summary["warnings"] = list(step_warnings)
-    from beamdamp.nonlinear.fidelity import choose
-    from beamdamp.runner import fidelity as model_description
 
-    gamma_peak = float(np.max(np.abs(res["gamma_point"]))) if point is not None else 0.0
-    summary["fidelity"] = choose(law, [gamma_peak] if gamma_peak > 0 else [np.inf], "transient",
-                                 scene.model.get("fidelity", "auto")) | {"model": model_description(scene, beam)}
-    if energy["balance_error"] > 5e-3:
-        summary.setdefault("warnings", []).append(f"energy balance error {energy['balance_error']:.2%} > 0.5 %: "
-                                                  "reduce time_step (or raise steps_per_period)")
-    decay = []
-    if exc["kind"] in FREE:
-        start = t >= (exc["pulse"] if exc["kind"] == "impulse" else 0.0)
-        try:
-            decay = envelope_decay(t[start], w_ref[start])
-        except ValueError as error:
-            summary.setdefault("warnings", []).append(f"decay envelope not available: {error}")
-        summary["decay"] = [{k: d[k] for k in ("amplitude", "frequency_hz", "loss_factor", "time")} for d in decay]
-        summary["decay_method"] = ("peaks of the reference deflection (maxima and minima fitted apart), "
-                                   "3-period windows one period apart (windows within 3 periods of the release carry the "
-                                   "release transient: virgin Dahl state, theta-dependent); "
-                                   "loss_factor = 2 sigma omega_d / (omega_d^2 - sigma^2) (Im/Re of lambda)")
-    elif exc["kind"] in ("harmonic-force", "base-acceleration"):
-        periods = p["duration"] * f_exc
-        if periods >= 4:
-            summary["steady"] = steady_cycle(t, w_ref, res["dissipated"], res["elastic"], res["kinetic"], f_exc)
-            change = summary["steady"]["amplitude_change"]
-            if not abs(change) <= 0.01:
-                summary.setdefault("warnings", []).append(
-                    f"not steady yet: the amplitude changed by {change:+.1%} over the last 2 forcing periods; the "
-                    "steady amplitude and loss factor need a longer duration (free vibration decays like "
-                    "exp(-pi eta f t))")
-        else:
-            summary.setdefault("warnings", []).append("duration < 4 forcing periods: no steady cycle reported")
-    else:  # sweep: envelope of the response versus instantaneous frequency
-        f0, f1 = exc["f_start"], exc["f_end"]
-        f_inst = f0 + (f1 - f0) * t / p["duration"]
-        n_bins = 50
-        edges = np.linspace(t[0], t[-1], n_bins + 1)
-        rows = []
-        for a, b in zip(edges[:-1], edges[1:]):
-            sel = (t >= a) & (t < b)
-            if sel.any():
-                rows.append({"frequency_hz": float(f_inst[sel].mean()), "amplitude": float(np.abs(w_ref[sel]).max())})
-        summary["sweep_response"] = rows
-    files = [outdir / "transient.csv"]
-    if p["checkpoint_every"]:
-        files.append(checkpoint)
-        summary["resumed_from_step"] = res["resumed_from_step"]
-    if vtk:
-        files += write_frame_series(outdir, dt)
-    if scene.output["plots"]:
-        from beamdamp.nonlinear import plots
 
-        files.append(plots.plot_time_history(outdir / "response.png", t, w_ref, decay, exc["kind"]))
-        if decay:
-            files.append(plots.plot_amplitude_curves(outdir / "decay_curves.png",
-                                                     {"transient (peak envelope)": decay}))
-        files.append(plots.plot_loop(outdir / "core_loop.png", res["gamma_point"], res["tau_point"],
-                                     float(beam.x_core[point])))
-    summary["files"] = [str(Path(f).relative_to(outdir)) for f in files]
-    return summary
+# ------------------------------------------------------------ post-processing per excitation kind
+# each takes (simulate's result, the excitation, its frequency Hz, the duration s, the warnings
+# list it may extend) and returns its summary entries
+def free_decay_summary(res, exc, f_exc, duration, warnings) -> dict:
+    """Free vibration (initial deflection or velocity, impulse): ``decay``, the peak envelope of
+    the reference deflection after the release (beamdamp.damping.envelope_decay)."""
+    from beamdamp.damping import envelope_decay
+
+    t, w = res["t"], res["w"][:, 0]
+    start = t >= (exc["pulse"] if exc["kind"] == "impulse" else 0.0)
+    try:
+        decay = envelope_decay(t[start], w[start])
+    except ValueError as error:
+        warnings.append(f"decay envelope not available: {error}")
+        decay = []
+    return {"decay": [{k: d[k] for k in ("amplitude", "frequency_hz", "loss_factor", "time")} for d in decay],
+            "decay_method": ("peaks of the reference deflection (maxima and minima fitted apart), "
+                             "3-period windows one period apart (windows within 3 periods of the release carry "
+                             "the release transient: virgin Dahl state, theta-dependent); "
+                             "loss_factor = 2 sigma omega_d / (omega_d^2 - sigma^2) (Im/Re of lambda)")}
+
+
+def steady_summary(res, exc, f_exc, duration, warnings) -> dict:
+    """Harmonic force or base acceleration: ``steady``, the last forcing cycles (steady_cycle),
+    with a warning while the amplitude still changes."""
+    if duration * f_exc < 4:
+        warnings.append("duration < 4 forcing periods: no steady cycle reported")
+        return {}
+    steady = steady_cycle(res["t"], res["w"][:, 0], res["dissipated"], res["elastic"], res["kinetic"], f_exc)
+    if not abs(steady["amplitude_change"]) <= 0.01:
+        warnings.append(f"not steady yet: the amplitude changed by {steady['amplitude_change']:+.1%} over the last 2 "
+                        "forcing periods; the steady amplitude and loss factor need a longer duration (free "
+                        "vibration decays like exp(-pi eta f t))")
+    return {"steady": steady}
+
+
+def sweep_summary(res, exc, f_exc, duration, warnings, n_bins: int = 50) -> dict:
+    """Sine sweep: ``sweep_response``, the largest |deflection| in each of ``n_bins`` time bins
+    against the instantaneous frequency f0 + (f1 - f0) t / duration."""
+    t, w = res["t"], res["w"][:, 0]
+    f_inst = exc["f_start"] + (exc["f_end"] - exc["f_start"]) * t / duration
+    edges = np.linspace(t[0], t[-1], n_bins + 1)
+    rows = []
+    for a, b in zip(edges[:-1], edges[1:]):
+        sel = (t >= a) & (t < b)
+        if sel.any():
+            rows.append({"frequency_hz": float(f_inst[sel].mean()), "amplitude": float(np.abs(w[sel]).max())})
+    return {"sweep_response": rows}
+
+
+POST_PROCESS = {"initial-deflection": free_decay_summary, "initial-velocity": free_decay_summary,
+                "impulse": free_decay_summary, "harmonic-force": steady_summary,
+                "base-acceleration": steady_summary, "sine-sweep": sweep_summary}
+
+
+def transient_plots(outdir: Path, res, decay, kind: str, x_point: float) -> list[Path]:
+    """response.png (the reference deflection, with its decay envelope), decay_curves.png (a free
+    decay's eta and f versus amplitude) and core_loop.png (tau versus gamma at the core point)."""
+    from beamdamp.nonlinear import plots
+
+    files = [plots.plot_time_history(outdir / "response.png", res["t"], res["w"][:, 0], decay, kind)]
+    if decay:
+        files.append(plots.plot_amplitude_curves(outdir / "decay_curves.png", {"transient (peak envelope)": decay}))
+    files.append(plots.plot_loop(outdir / "core_loop.png", res["gamma_point"], res["tau_point"], x_point))
+    return files
 
 
 register_analysis("transient", TRANSIENT_KEYS, run_transient,

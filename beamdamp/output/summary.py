@@ -1,7 +1,8 @@
 """summary.json: the machine-readable headline numbers of a run (``format = 1``).
 
 Keys: ``format``, ``scene`` (name), ``analysis`` (type), ``model`` (kind, elements, dofs),
-``fidelity`` (what model produced the numbers, in words), the analysis's own keys (``modes``: a
+``fidelity`` (which model answered: {choice, requested, reason, expected_error, ..., model}, the
+last the model in words), the analysis's own keys (``modes``: a
 list of {index, frequency_hz, loss_factor, kind, ...}; ``peaks`` for an FRF), ``files``,
 ``timings_s``, ``beamdamp_version``.
 
@@ -66,9 +67,7 @@ def _law_line(law: dict) -> str:
     return f"core law: {name}: " + ", ".join(parts or [f"G_T = {_g(law.get('G_T'))} Pa"])
 
 
-def _fidelity_line(fidelity) -> str:
-    if isinstance(fidelity, str):
-        return f"fidelity: {fidelity}"
+def _fidelity_line(fidelity: dict) -> str:
     text = f"fidelity: {fidelity.get('choice')} (requested {fidelity.get('requested')}): {fidelity.get('reason')}"
     err = fidelity.get("expected_error") or {}
     if isinstance(err.get("loss_factor"), (int, float)) and err.get("source") != "exact":
@@ -203,7 +202,7 @@ def headline(summary: dict, outdir: str | Path | None = None) -> list[str]:
     numbers, warnings, and where the rest is (summary.json keys, files)."""
     s = summary
     lines = [header_line(s.get("scene"), s.get("analysis"), s.get("model", {})),
-             _law_line(s.get("law", {})), _fidelity_line(s.get("fidelity", ""))]
+             _law_line(s.get("law", {})), _fidelity_line(s.get("fidelity", {}))]
     lines += _ANALYSIS_LINES.get(s.get("analysis"), lambda _: [])(s)
     for w in s.get("warnings", []) or []:
         lines.append(f"warning: {w}")

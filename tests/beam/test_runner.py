@@ -23,7 +23,8 @@ def ss_run(tmp_path_factory):
 def test_summary_of_the_ss_example(ss_run, exact_ss):
     summary = json.loads((ss_run / "summary.json").read_text())
     assert summary["format"] == 1 and summary["scene"] == "aluminium-elastomer-ss"
-    assert summary["model"]["kind"] == "beam1d" and "beam1d" in summary["fidelity"]
+    assert summary["model"]["kind"] == "beam1d" and "beam1d" in summary["fidelity"]["model"]
+    assert summary["fidelity"]["choice"] == "linear"
     assert summary["rigid_modes"]["count"] == 1
     modes = summary["modes"]
     assert [m["index"] for m in modes] == list(range(1, 7))
@@ -139,7 +140,7 @@ def test_printout_and_summary_name_model_law_and_fidelity(ss_run, capsys):
     assert summary["law"]["class"] == "Viscoelastic" and summary["law"]["eta"] == 0.5
     assert main(["simulate", str(EXAMPLES / "ss_benchmark.toml"), "-o", str(ss_run), "--force"]) == 0
     out = capsys.readouterr().out
-    assert "core law: core (viscoelastic, Viscoelastic)" in out and "fidelity: beam1d" in out
+    assert "core law: core (viscoelastic, Viscoelastic)" in out and "fidelity: linear (requested auto): the core law is linear" in out
     assert "mode  1        45.512 Hz  loss factor 0.2147  bending" in out
     assert f"wrote {ss_run}/summary.json: keys " in out and "modes/ (6 files)" in out
 

@@ -8,6 +8,7 @@ from beamdamp.damping import envelope_decay
 from beamdamp.nonlinear.core import CoreBeam
 from beamdamp.nonlinear.equivalent_linear import amplitude_curves
 from beamdamp.nonlinear.transient import linear_shape, simulate
+from beamdamp.nonlinear.recorders import Checkpoint, TransientCsv
 
 
 def decay(beam, law, amplitude, periods=10, spp=100, theta=0.005, alpha=-0.05):
@@ -235,16 +236,16 @@ def test_interrupted_run_resumes_bit_identically(beam20, glass_law, tmp_path, th
 
     ck = tmp_path / "ck.npz"
     with pytest.raises(Killed):
-        simulate(core, 0 * shape, 0 * shape, dying, dt, n, probes=probes, theta=theta, checkpoint=ck, checkpoint_every=100,
-                 csv_path=tmp_path / "a.csv")
-    again = simulate(core, 0 * shape, 0 * shape, force, dt, n, probes=probes, theta=theta, checkpoint=ck, checkpoint_every=100,
-                     resume=True, csv_path=tmp_path / "a.csv")
+        simulate(core, 0 * shape, 0 * shape, dying, dt, n, probes=probes, theta=theta,
+                 recorders=[TransientCsv(tmp_path / "a.csv"), Checkpoint(ck, every=100)])
+    again = simulate(core, 0 * shape, 0 * shape, force, dt, n, probes=probes, theta=theta, resume=ck,
+                     recorders=[TransientCsv(tmp_path / "a.csv"), Checkpoint(ck, every=100)])
     assert again["resumed_from_step"] == 200
     assert np.array_equal(again["w"], full["w"])
     assert again["newmark"].energy().as_dict() == full["newmark"].energy().as_dict()
     assert len((tmp_path / "a.csv").read_text().splitlines()) == n + 2      # header + n + 1 rows
     with pytest.raises(ValueError, match="cannot resume"):
-        simulate(core, 0 * shape, 0 * shape, force, dt / 2, n, checkpoint=ck, resume=True)
+        simulate(core, 0 * shape, 0 * shape, force, dt / 2, n, resume=ck)
 
 
 def test_simulate_falls_back_to_single_steps_where_a_compiled_run_stops(beam20, glass_law, tmp_path, monkeypatch):
@@ -255,7 +256,7 @@ def test_simulate_falls_back_to_single_steps_where_a_compiled_run_stops(beam20, 
     load = beam20.point_force(beam20.reference_point)
     probes = beam20.deflection_operator([beam20.reference_point])
     args = (0 * shape, 0 * shape, lambda t: load * 0.02 * np.sin(2 * np.pi * f * t), 1.0 / (100 * f), 300)
-    full = simulate(core, *args, probes=probes, theta=0.005, point=3, csv_path=tmp_path / "full.csv")
+    full = simulate(core, *args, probes=probes, theta=0.005, point=3, recorders=[TransientCsv(tmp_path / "full.csv")])
     run_mean, calls = core.run_mean, []
 
     def stopping(committed, dt, theta, n_steps, *rest):          # at most 7 steps per call
@@ -263,7 +264,7 @@ def test_simulate_falls_back_to_single_steps_where_a_compiled_run_stops(beam20, 
         return run_mean(committed, dt, theta, min(n_steps, 7), *rest)
 
     monkeypatch.setattr(core, "run_mean", stopping)
-    cut = simulate(core, *args, probes=probes, theta=0.005, point=3, csv_path=tmp_path / "cut.csv")
+    cut = simulate(core, *args, probes=probes, theta=0.005, point=3, recorders=[TransientCsv(tmp_path / "cut.csv")])
     assert len(calls) > 30                                       # 300 steps in runs of 7 plus single steps
     assert np.array_equal(cut["newton"], full["newton"]) and np.array_equal(cut["t"], full["t"])
     for k in ("w", "work_in", "elastic", "dissipated", "gamma_point", "tau_point"):

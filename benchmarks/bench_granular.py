@@ -137,13 +137,15 @@ def trade_table(elements=40, starts=(3e-6, 1e-5, 3e-5, 1e-4, 3e-4, 1e-3, 3e-3), 
     from beamdamp.nonlinear.core import CoreBeam
     from beamdamp.nonlinear.fidelity import TRADE_FORMAT
 
+    made_by = provenance(argv)          # the code as it is when the measurement starts
     _, beam, law = load_example(elements)
     rows, cost = accuracy(CoreBeam(beam, law), starts, periods, spp)
     table = {"format": TRADE_FORMAT,
              "source": f"benchmarks/bench_granular.py: examples/granular_cantilever.toml, {elements} elements, "
                        f"transient free decays (energy-consistent, theta = 0.005, {spp} steps per period), "
-                       f"Hilbert windows at least {SETTLED:g} periods after the release",
-             "provenance": provenance(argv),
+                       "peak-envelope windows (beamdamp.damping.envelope_decay) at least "
+                       f"{SETTLED:g} periods after the release, against the equivalent-linear mode 1",
+             "provenance": made_by,
              "settings": {"scene": "examples/granular_cantilever.toml", "elements": elements, "mode": 1,
                           "start_amplitudes_m": list(starts), "periods": periods, "steps_per_period": spp,
                           "theta": 0.005, "settled_after_periods": SETTLED, "xi_edges": list(XI_EDGES)},

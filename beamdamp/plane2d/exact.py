@@ -1,0 +1,266 @@
+"""Exact free vibration of a simply supported layered strip in plane stress or plane strain.
+
+The oracle of the ``plane2d`` model and of the validity map of ``beam1d``. A strip of length L is
+a stack of isotropic layers, bottom first, each with shear modulus G (complex allowed: G* = G(1 + i
+eta)), a constant Poisson's ratio nu and a density rho; layers are glued, the bottom and top
+surfaces are traction-free, and the ends x = 0, L are simply supported in the plane-elasticity
+sense (w = 0 and sigma_xx = 0 over the whole end section, u free). The Navier forms
+
+    u(x, z) = U(z) cos(k x),   w(x, z) = W(z) sin(k x),   k = n pi / L,  n = 0, 1, 2, ...
+
+satisfy the end conditions exactly, and with sigma_xz = T(z) cos(kx), sigma_zz = S(z) sin(kx) the
+equations of motion  d sigma_xx/dx + d sigma_xz/dz = -rho omega^2 u,  d sigma_xz/dx + d sigma_zz/dz
+= -rho omega^2 w  become, per layer, the first-order system y' = A y for the state y = (U, W, T, S):
+
+    U' = T/G - k W
+    W' = (S + lam k U) / (lam + 2G)
+    T' = (4 G (lam + G)/(lam + 2G) k^2 - rho omega^2) U - lam k S/(lam + 2G)
+    S' = k T - rho omega^2 W
+
+with lam the in-plane Lame constant: lam = 2 G nu/(1 - 2 nu) in plane strain, 2 G nu/(1 - nu) in
+plane stress (sigma_yy = 0). (U, W, T, S) are continuous at the interfaces, so the state at the top
+is P y(0) with the transfer matrix P = prod_j expm(A_j h_j). With T = S = 0 at the bottom and at the
+top, the natural frequencies are the roots in lambda = omega^2 of the boundary determinant
+
+    D(lambda) = det P[2:4, 0:2]          (the 4x4 determinant of the free-surface conditions,
+                                          reduced by the two bottom conditions)
+
+an entire function of lambda. For n = 0 only the thickness-shear family (U, T) exists for the
+strip (w = W sin(0) = 0): D = P[2, 0]. Elastic layers give real D(omega^2): roots are bracketed on a
+frequency scan and refined with ``brentq``; complex moduli are reached by continuation in the
+imaginary parts (0 -> 1 in steps), each step a secant iteration on complex lambda. The reported
+quantities follow docs/design.md: frequency_hz = sqrt(Re lambda)/2pi, loss_factor = Im lambda/Re lambda.
+
+Example::
+
+    from beamdamp.plane2d.exact import Layer, strip_modes
+    al = Layer.from_E(1e-3, E=70e9, nu=0.33, density=2700)
+    core = Layer(20e-3, G=0.2e6 * (1 + 0.3j), nu=0.3, density=100)
+    modes = strip_modes([al, core, al], length=0.2, n_modes=6)
+    modes[0].n, modes[0].frequency_hz, modes[0].loss_factor    # n = 1: flexural mode 1
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.optimize
+
+PLANES = ("stress", "strain")
+
+
+@dataclass(frozen=True)
+class Layer:
+    """One isotropic layer: ``thickness`` (m), shear modulus ``G`` (Pa, complex for a viscoelastic
+    layer, G* = G'(1 + i eta)), Poisson's ratio ``nu`` (constant, real), ``density`` (kg/m^3).
+
+    Example: ``Layer.from_E(1e-3, E=70e9, nu=0.33, density=2700)`` (G = E/2(1 + nu))."""
+
+    thickness: float
+    G: complex
+    nu: float
+    density: float
+
+    @classmethod
+    def from_E(cls, thickness: float, *, E: float, nu: float, density: float) -> "Layer":
+        return cls(thickness, E / (2.0 * (1.0 + nu)), nu, density)
+
+    def lame(self, plane: str) -> complex:
+        """In-plane Lame constant (Pa): 2 G nu/(1 - 2 nu) (plane strain), 2 G nu/(1 - nu) (stress)."""
+        if plane not in PLANES:
+            raise ValueError(f"plane must be one of {', '.join(PLANES)} (got {plane!r})")
+        return 2.0 * self.G * self.nu / ((1.0 - 2.0 * self.nu) if plane == "strain" else (1.0 - self.nu))
+
+
+@dataclass(frozen=True)
+class StripMode:
+    """One natural mode of the strip: wavenumber index ``n`` (k = n pi/L; n = 0: thickness-shear,
+    uniform along x), ``branch`` (0 = lowest root of that n), complex eigenvalue ``eigenvalue``
+    lambda = omega^2 (rad^2/s^2)."""
+
+    n: int
+    branch: int
+    eigenvalue: complex
+
+    @property
+    def frequency_hz(self) -> float:
+        return math.sqrt(max(self.eigenvalue.real, 0.0)) / (2.0 * math.pi)
+
+    @property
+    def loss_factor(self) -> float:
+        return self.eigenvalue.imag / self.eigenvalue.real
+
+
+def _scale(layers) -> float:
+    # stresses enter the state as T/G_ref, S/G_ref: keeps the transfer matrices O(1) in magnitude
+    return max(abs(layer.G) for layer in layers)
+
+
+def _system(layer: Layer, k: float, lam, plane: str, g_ref: float, imag_share: float = 1.0) -> np.ndarray:
+    """A(lambda) of one layer, shape lam.shape + (4, 4), for the scaled state (U, W, T/g, S/g)."""
+    G = complex(layer.G).real + 1j * imag_share * complex(layer.G).imag
+    real = G.imag == 0 and np.isrealobj(lam)
+    if real:                      # elastic scans: real arithmetic, 4x cheaper products
+        G = G.real
+    lam = np.asarray(lam, dtype=float if real else complex)
+    la = Layer(layer.thickness, G, layer.nu, layer.density).lame(plane)
+    c = la + 2.0 * G
+    rw = layer.density * lam
+    A = np.zeros(lam.shape + (4, 4), dtype=float if real else complex)
+    A[..., 0, 1] = -k
+    A[..., 0, 2] = g_ref / G
+    A[..., 1, 0] = la * k / c
+    A[..., 1, 3] = g_ref / c
+    A[..., 2, 0] = (4.0 * G * (la + G) / c * k**2 - rw) / g_ref
+    A[..., 2, 3] = -la * k / c
+    A[..., 3, 1] = -rw / g_ref
+    A[..., 3, 2] = k
+    return A
+
+
+def _expm(A: np.ndarray) -> np.ndarray:
+    """exp(A) of a stack of small matrices (..., m, m): scaling and squaring with an 18-term Taylor
+    series (truncation < 1e-20 at the scaled norm <= 1/2); vectorised over the stack, where
+    scipy.linalg.expm costs milliseconds per 4x4 matrix."""
+    norm = np.abs(A).sum(axis=-2).max(axis=-1).max(initial=0.0)
+    s = max(0, int(math.ceil(math.log2(norm / 0.5)))) if norm > 0.5 else 0
+    X = A / 2.0**s
+    E = np.broadcast_to(np.eye(A.shape[-1], dtype=A.dtype), A.shape).copy()
+    term = E.copy()
+    for j in range(1, 19):
+        term = term @ X / j
+        E += term
+    for _ in range(s):
+        E = E @ E
+    return E
+
+
+def transfer_matrix(layers, k: float, lam, plane: str = "stress", imag_share: float = 1.0) -> np.ndarray:
+    """P(lambda) = prod expm(A_j h_j) from the bottom surface to the top one, for the scaled state
+    (U, W, T/G_ref, S/G_ref), G_ref = max |G_j|; ``lam`` scalar or array of omega^2 (rad^2/s^2)."""
+    lam = np.asarray(lam)
+    g_ref = _scale(layers)
+    P = None
+    for layer in layers:
+        step = _expm(_system(layer, k, lam, plane, g_ref, imag_share) * layer.thickness)
+        P = step if P is None else step @ P
+    return P
+
+
+def boundary_determinant(layers, k: float, lam, plane: str = "stress", imag_share: float = 1.0):
+    """D(lambda): det P[2:4, 0:2] (k > 0) or P[2, 0] (k = 0, thickness-shear); zero at the natural
+    frequencies lambda = omega^2."""
+    P = transfer_matrix(layers, k, lam, plane, imag_share)
+    if k == 0:
+        return P[..., 2, 0]
+    return P[..., 2, 0] * P[..., 3, 1] - P[..., 2, 1] * P[..., 3, 0]
+
+
+def _real_roots(layers, k, plane, omega_max, n_scan, refine=True):
+    omega = np.linspace(0.0, omega_max, n_scan + 1)[1:]
+    D = boundary_determinant(layers, k, omega**2, plane, imag_share=0.0)
+    brackets = np.flatnonzero(np.sign(D[:-1]) * np.sign(D[1:]) < 0)
+    if not refine:
+        return omega[brackets]
+    roots = []
+    for i in brackets:
+        f = lambda w: float(boundary_determinant(layers, k, w * w, plane, 0.0))  # noqa: E731
+        roots.append(scipy.optimize.brentq(f, omega[i], omega[i + 1], xtol=1e-14 * omega[i + 1], rtol=1e-15))
+    return np.array(roots)
+
+
+def _secant(f, x0: complex, rtol: float = 1e-12, maxiter: int = 60) -> complex:
+    """Root of an analytic f near x0 by the secant method; stops at a step below rtol |x| (or when
+    round-off stalls it below 1e-8 |x|), else raises."""
+    x1 = x0 * (1 + 1e-6) + 1e-12
+    f0, f1 = f(x0), f(x1)
+    step = np.inf
+    for _ in range(maxiter):
+        if f1 == f0:
+            break
+        x2 = x1 - f1 * (x1 - x0) / (f1 - f0)
+        step = abs(x2 - x1)
+        x0, f0, x1, f1 = x1, f1, x2, f(x2)
+        if step <= rtol * abs(x1) or f1 == 0:
+            return x1
+    if step <= 1e-8 * abs(x1):
+        return x1
+    raise RuntimeError(f"strip_modes: the root near lambda = {x1:.6g} did not converge (last step {step:.3g})")
+
+
+def _continue_complex(layers, k, plane, lam0, steps):
+    """Follow one root from the elastic layers (imag_share 0) to the complex ones (imag_share 1)."""
+    lam = complex(lam0)
+    previous = None
+    for s in np.linspace(0.0, 1.0, steps + 1)[1:]:
+        guess = lam if previous is None else 2 * lam - previous        # linear extrapolation in s
+        f = lambda x: complex(boundary_determinant(layers, k, np.complex128(x), plane, s))  # noqa: E731
+        previous, lam = lam, _secant(f, guess)
+    return lam
+
+
+def strip_modes(layers, length: float, plane: str = "stress", *, n_modes: int | None = None,
+                f_max: float | None = None, n_scan: int = 1500, steps: int = 8) -> list[StripMode]:
+    """Natural modes of the simply supported layered strip (module docstring), sorted by frequency.
+
+    ``layers`` bottom first (``Layer``); ``length`` L (m); ``plane`` "stress" or "strain"; either
+    ``n_modes`` (the lowest ones over every wavenumber, rigid axial translation left out) or
+    ``f_max`` (Hz, every mode below it). ``n_scan`` frequency samples per wavenumber bracket the
+    elastic roots (a root pair closer than the sample spacing would be missed: raise it for
+    strongly veering branches); ``steps`` continuation steps from the elastic to the complex moduli.
+
+    Example: ``strip_modes([Layer.from_E(0.01, E=70e9, nu=0.3, density=2700)], 1.0, n_modes=2)``:
+    flexural n = 1 and n = 2 of a thin aluminium strip (Euler–Bernoulli within (k h)^2).
+    """
+    if (n_modes is None) == (f_max is None):
+        raise ValueError("give n_modes or f_max (not both)")
+    if plane not in PLANES:
+        raise ValueError(f"plane must be one of {', '.join(PLANES)} (got {plane!r})")
+    complex_layers = any(np.imag(layer.G) != 0 for layer in layers)
+    if f_max is None:
+        omega_max = _first_omegas(layers, length, plane, n_modes)
+    else:
+        omega_max = 2 * math.pi * f_max
+    found = []
+    n = 0
+    while True:
+        k = n * math.pi / length
+        roots = _real_roots(layers, k, plane, omega_max, n_scan)
+        if roots.size == 0 and n > 0:
+            break
+        for branch, omega in enumerate(roots):
+            found.append((n, branch, omega))
+        n += 1
+    found.sort(key=lambda t: t[2])
+    if n_modes is not None:
+        found = found[:n_modes]
+    modes = []
+    for n, branch, omega in found:
+        lam = omega**2
+        if complex_layers:
+            lam = _continue_complex(layers, n * math.pi / length, plane, lam, steps)
+        modes.append(StripMode(n, branch, complex(lam)))
+    return sorted(modes, key=lambda m: m.eigenvalue.real)
+
+
+def _first_omegas(layers, length, plane, n_modes):
+    """An omega_max (rad/s) with at least n_modes elastic roots below it (doubling search)."""
+    h = sum(layer.thickness for layer in layers)
+    rho = sum(layer.density * layer.thickness for layer in layers) / h
+    G = min(abs(layer.G) for layer in layers)
+    omega = math.pi / length * math.sqrt(G / rho) * 0.5        # below the lowest shear-wave mode
+    for _ in range(60):
+        count = 0
+        n = 0
+        while True:
+            r = _real_roots(layers, n * math.pi / length, plane, omega, 400, refine=False)
+            if r.size == 0 and n > 0:
+                break
+            count += r.size
+            n += 1
+        if count >= n_modes + 1:       # one spare: the scan at 400 samples may miss a close pair
+            return omega
+        omega *= 2.0
+    raise ValueError(f"n_modes = {n_modes}: no frequency range holds that many modes")

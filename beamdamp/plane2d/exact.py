@@ -46,7 +46,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.optimize
 
 PLANES = ("stress", "strain")
 
@@ -94,12 +93,13 @@ class StripMode:
 
 
 def _scale(layers) -> float:
-    # stresses enter the state as T/G_ref, S/G_ref: keeps the transfer matrices O(1) in magnitude
+    # the global state carries T/G_ref, S/G_ref; inside layer j the stresses are scaled by |G_j|
+    # instead, so that A_j h_j is O(k h_j, omega h_j / c_j) and exp needs few squarings
     return max(abs(layer.G) for layer in layers)
 
 
 def _system(layer: Layer, k: float, lam, plane: str, g_ref: float, imag_share: float = 1.0) -> np.ndarray:
-    """A(lambda) of one layer, shape lam.shape + (4, 4), for the scaled state (U, W, T/g, S/g)."""
+    """A(lambda) of one layer, shape lam.shape + (4, 4), for the state (U, W, T/g_ref, S/g_ref)."""
     G = complex(layer.G).real + 1j * imag_share * complex(layer.G).imag
     real = G.imag == 0 and np.isrealobj(lam)
     if real:                      # elastic scans: real arithmetic, 4x cheaper products
@@ -144,7 +144,10 @@ def transfer_matrix(layers, k: float, lam, plane: str = "stress", imag_share: fl
     g_ref = _scale(layers)
     P = None
     for layer in layers:
-        step = _expm(_system(layer, k, lam, plane, g_ref, imag_share) * layer.thickness)
+        g = abs(layer.G)
+        step = _expm(_system(layer, k, lam, plane, g, imag_share) * layer.thickness)
+        d = np.array([1.0, 1.0, g / g_ref, g / g_ref])
+        step = step * d[:, None] / d[None, :]           # back to the global scaling: D E D^-1
         P = step if P is None else step @ P
     return P
 
@@ -159,44 +162,60 @@ def boundary_determinant(layers, k: float, lam, plane: str = "stress", imag_shar
 
 
 def _real_roots(layers, k, plane, omega_max, n_scan, refine=True):
+    """Elastic roots omega (rad/s) of one wavenumber below omega_max: sign changes of D(omega^2) on
+    n_scan samples, refined together by the Illinois (regula falsi) method to ~1e-15 relative."""
     omega = np.linspace(0.0, omega_max, n_scan + 1)[1:]
     D = boundary_determinant(layers, k, omega**2, plane, imag_share=0.0)
-    brackets = np.flatnonzero(np.sign(D[:-1]) * np.sign(D[1:]) < 0)
-    if not refine:
-        return omega[brackets]
-    roots = []
-    for i in brackets:
-        f = lambda w: float(boundary_determinant(layers, k, w * w, plane, 0.0))  # noqa: E731
-        roots.append(scipy.optimize.brentq(f, omega[i], omega[i + 1], xtol=1e-14 * omega[i + 1], rtol=1e-15))
-    return np.array(roots)
-
-
-def _secant(f, x0: complex, rtol: float = 1e-12, maxiter: int = 60) -> complex:
-    """Root of an analytic f near x0 by the secant method; stops at a step below rtol |x| (or when
-    round-off stalls it below 1e-8 |x|), else raises."""
-    x1 = x0 * (1 + 1e-6) + 1e-12
-    f0, f1 = f(x0), f(x1)
-    step = np.inf
-    for _ in range(maxiter):
-        if f1 == f0:
+    i = np.flatnonzero(np.sign(D[:-1]) * np.sign(D[1:]) < 0)
+    if not refine or i.size == 0:
+        return omega[i]
+    a, b, fa, fb = omega[i], omega[i + 1], D[i], D[i + 1]
+    side = np.zeros(i.size)
+    for _ in range(100):           # every bracket at once: one stacked determinant per iteration
+        c = (a * fb - b * fa) / (fb - fa)
+        fc = boundary_determinant(layers, k, c * c, plane, imag_share=0.0)
+        left = np.sign(fc) == np.sign(fa)
+        # Illinois: halve the stale end's value when the same side is kept twice
+        fb = np.where(left & (side > 0), fb / 2, fb)
+        fa = np.where(~left & (side < 0), fa / 2, fa)
+        a, fa = np.where(left, c, a), np.where(left, fc, fa)
+        b, fb = np.where(left, b, c), np.where(left, fb, fc)
+        side = np.where(left, 1.0, -1.0)
+        if np.all((b - a <= 4e-15 * b) | (fc == 0)):
             break
-        x2 = x1 - f1 * (x1 - x0) / (f1 - f0)
-        step = abs(x2 - x1)
-        x0, f0, x1, f1 = x1, f1, x2, f(x2)
-        if step <= rtol * abs(x1) or f1 == 0:
-            return x1
-    if step <= 1e-8 * abs(x1):
-        return x1
-    raise RuntimeError(f"strip_modes: the root near lambda = {x1:.6g} did not converge (last step {step:.3g})")
+    return c        # the last regula-falsi point: superlinear, while one end of a bracket may stall
+
+
+def _secant(f, x0: np.ndarray, rtol: float = 1e-12, maxiter: int = 60) -> np.ndarray:
+    """Roots of an analytic (vectorised) f near the complex x0, by the secant method on all of them
+    at once; stops when every step is below rtol |x| (or, stalled by round-off, below 1e-8 |x|)."""
+    x0 = np.asarray(x0, dtype=complex)
+    x1 = x0 * (1 + 1e-6)
+    f0, f1 = f(x0), f(x1)
+    step = np.full(x0.shape, np.inf)
+    for _ in range(maxiter):
+        moving = (f1 != f0) & (step > rtol * np.abs(x1))
+        if not moving.any():
+            break
+        x2 = np.where(moving, x1 - f1 * (x1 - x0) / np.where(moving, f1 - f0, 1.0), x1)
+        step = np.where(moving, np.abs(x2 - x1), step)
+        x0, f0, x1 = x1, f1, x2
+        f1 = f(x2)
+    bad = step > 1e-8 * np.abs(x1)
+    if bad.any():
+        j = int(np.flatnonzero(bad)[0])
+        raise RuntimeError(f"strip_modes: the root near lambda = {x1[j]:.6g} did not converge (last step {step[j]:.3g})")
+    return x1
 
 
 def _continue_complex(layers, k, plane, lam0, steps):
-    """Follow one root from the elastic layers (imag_share 0) to the complex ones (imag_share 1)."""
-    lam = complex(lam0)
+    """Follow roots lam0 (array) of one wavenumber from the elastic layers (imag_share 0) to the
+    complex ones (imag_share 1), linear extrapolation in the share between steps."""
+    lam = np.asarray(lam0, dtype=complex)
     previous = None
     for s in np.linspace(0.0, 1.0, steps + 1)[1:]:
-        guess = lam if previous is None else 2 * lam - previous        # linear extrapolation in s
-        f = lambda x: complex(boundary_determinant(layers, k, np.complex128(x), plane, s))  # noqa: E731
+        guess = lam if previous is None else 2 * lam - previous
+        f = lambda x: boundary_determinant(layers, k, x, plane, s)  # noqa: E731
         previous, lam = lam, _secant(f, guess)
     return lam
 
@@ -237,11 +256,12 @@ def strip_modes(layers, length: float, plane: str = "stress", *, n_modes: int | 
     if n_modes is not None:
         found = found[:n_modes]
     modes = []
-    for n, branch, omega in found:
-        lam = omega**2
+    for n in sorted({m[0] for m in found}):
+        mine = [m for m in found if m[0] == n]
+        lam = np.array([m[2] for m in mine]) ** 2
         if complex_layers:
             lam = _continue_complex(layers, n * math.pi / length, plane, lam, steps)
-        modes.append(StripMode(n, branch, complex(lam)))
+        modes += [StripMode(n, m[1], complex(v)) for m, v in zip(mine, lam)]
     return sorted(modes, key=lambda m: m.eigenvalue.real)
 
 

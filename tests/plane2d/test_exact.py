@@ -1,0 +1,123 @@
+"""The exact layered-strip oracle against closed forms written here, independently of its code."""
+
+import math
+
+import numpy as np
+import pytest
+import scipy.optimize
+
+from beamdamp.beam1d import Beam1D
+from beamdamp.analyses.modal import solve_modes as solve_1d
+from beamdamp.plane2d.exact import Layer, strip_modes
+
+E, NU, RHO = 70e9, 0.3, 2700.0
+
+
+def rayleigh_lamb_root(k, h, omega_guess):
+    """Plane-strain Rayleigh–Lamb root of a free plate of thickness h nearest omega_guess, from the
+    symmetric or antisymmetric dispersion relation (whichever vanishes there):
+      (q^2 - k^2)^2 sin(p d) cos(q d) + 4 k^2 p q cos(p d) sin(q d) = 0     (antisymmetric)
+      (q^2 - k^2)^2 cos(p d) sin(q d) + 4 k^2 p q sin(p d) cos(q d) = 0     (symmetric)
+    d = h/2, p^2 = omega^2/c_L^2 - k^2, q^2 = omega^2/c_T^2 - k^2."""
+    G = E / (2 * (1 + NU))
+    lam = E * NU / ((1 + NU) * (1 - 2 * NU))
+    cL2, cT2, d = (lam + 2 * G) / RHO, G / RHO, h / 2
+
+    def relation(omega, symmetric):
+        p = np.sqrt(complex(omega**2 / cL2 - k**2))
+        q = np.sqrt(complex(omega**2 / cT2 - k**2))
+        if symmetric:
+            F = (q**2 - k**2) ** 2 * np.cos(p * d) * np.sin(q * d) + 4 * k**2 * p * q * np.sin(p * d) * np.cos(q * d)
+        else:
+            F = (q**2 - k**2) ** 2 * np.sin(p * d) * np.cos(q * d) + 4 * k**2 * p * q * np.cos(p * d) * np.sin(q * d)
+        return F.real + F.imag          # one of the two is zero on either side of the wave speeds
+
+    roots = []
+    for symmetric in (False, True):
+        a, b = omega_guess * 0.999, omega_guess * 1.001
+        if relation(a, symmetric) * relation(b, symmetric) < 0:
+            roots.append(scipy.optimize.brentq(lambda w: relation(w, symmetric), a, b, xtol=1e-13 * b))
+    assert roots, "no Rayleigh–Lamb root within 0.1 % of the oracle's"
+    return min(roots, key=lambda r: abs(r - omega_guess))
+
+
+def test_homogeneous_thick_strip_is_rayleigh_lamb():
+    h, L = 0.1, 1.0
+    modes = strip_modes([Layer.from_E(h, E=E, nu=NU, density=RHO)], L, "strain", n_modes=5)
+    assert [(m.n, m.branch) for m in modes][:3] == [(1, 0), (2, 0), (3, 0)]
+    assert any(m.branch == 1 for m in modes)         # a second branch (extensional) is among them
+    for m in modes:
+        omega = 2 * math.pi * m.frequency_hz
+        assert omega == pytest.approx(rayleigh_lamb_root(m.n * math.pi / L, h, omega), rel=1e-10)
+
+
+@pytest.mark.parametrize("plane, E_eff", [("stress", E), ("strain", E / (1 - NU**2))])
+def test_thin_strip_tends_to_euler_bernoulli(plane, E_eff):
+    h, L = 2e-3, 1.0
+    modes = strip_modes([Layer.from_E(h, E=E, nu=NU, density=RHO)], L, plane, n_modes=3)
+    for m in modes:
+        k = m.n * math.pi / L
+        f_eb = k**2 * math.sqrt(E_eff * h**2 / (12 * RHO)) / (2 * math.pi)
+        # Timoshenko/Rayleigh corrections lower f by O((k h)^2)
+        assert 0 < 1 - m.frequency_hz / f_eb < (k * h) ** 2
+
+
+def test_thickness_shear_family_is_uniform_along_x():
+    """n = 0: u = U(z) uniform in x, shear waves between free surfaces: f_j = j c_T / (2 h)."""
+    h, L = 0.01, 0.02          # a short strip: few wavenumbers below f_max
+    layer = Layer.from_E(h, E=E, nu=NU, density=RHO)
+    c_T = math.sqrt(layer.G / RHO)
+    f_max = 2.5 * c_T / (2 * h)
+    shear = [m for m in strip_modes([layer], L, "stress", f_max=f_max) if m.n == 0]
+    assert [m.frequency_hz for m in shear] == pytest.approx([c_T / (2 * h), 2 * c_T / (2 * h)], rel=1e-12)
+
+
+def test_constant_loss_factor_of_a_homogeneous_viscoelastic_strip():
+    """Every modulus scales by (1 + i eta) and the density does not: lambda = lambda_elastic (1 + i eta)
+    exactly, for every mode (checks the continuation from the elastic roots)."""
+    eta = 0.4
+    G = E / (2 * (1 + NU))
+    elastic = strip_modes([Layer(0.02, G, NU, RHO)], 0.2, "stress", n_modes=6)
+    damped = strip_modes([Layer(0.02, G * (1 + 1j * eta), NU, RHO)], 0.2, "stress", n_modes=6)
+    for a, b in zip(elastic, damped):
+        assert (a.n, a.branch) == (b.n, b.branch)
+        assert b.eigenvalue == pytest.approx(a.eigenvalue * (1 + 1j * eta), rel=1e-9)
+
+
+AL = Layer.from_E(1e-3, E=70e9, nu=0.33, density=2700)
+
+
+def beam1d_modes(h_core, G, rho_core, length, n_modes):
+    beam = Beam1D(length=length, width=0.01, h_bottom=1e-3, h_core=h_core, h_top=1e-3, E_bottom=70e9,
+                  E_top=70e9, rho_bottom=2700, rho_core=rho_core, rho_top=2700, support="simply-supported",
+                  n_elements=100)
+    return solve_1d(beam, G, n_modes)
+
+
+def test_thin_core_sandwich_agrees_with_the_mead_markus_beam():
+    """A 0.2 mm viscoelastic core: the 1D layerwise model's kinematics hold; what it leaves out (face
+    shear and rotary inertia, core normal and axial stresses) is O((k h)^2) ~ 1e-4 here."""
+    G = 1e6 * (1 + 0.5j)
+    exact = strip_modes([AL, Layer(0.2e-3, G, 0.45, 1000.0), AL], 0.3, "stress", n_modes=4)
+    one_d = beam1d_modes(0.2e-3, G, 1000.0, 0.3, 4)
+    assert [m.n for m in exact] == [1, 2, 3, 4]
+    assert one_d.frequency_hz == pytest.approx([m.frequency_hz for m in exact], rel=1e-3)
+    assert one_d.loss_factor == pytest.approx([m.loss_factor for m in exact], rel=1e-3)
+
+
+def test_thick_soft_core_reproduces_the_issue_numbers():
+    """Aluminium faces 1 mm, core 20 mm, G = 0.2 MPa, eta = 0.3, L = 0.2 m (core nu = 0.45,
+    rho = 1000 kg/m^3, plane stress): 1D within 0.01 % on flexural mode 1, mode 3 3 % low in f and
+    34 % in eta, mode 4 3.7 x low in eta; the strip's 4th mode is thickness shear (n = 0)."""
+    G = 0.2e6 * (1 + 0.3j)
+    exact = strip_modes([AL, Layer(20e-3, G, 0.45, 1000.0), AL], 0.2, "stress", n_modes=8)
+    assert exact[3].n == 0
+    flexural = {m.n: m for m in exact if m.branch == 0 and m.n > 0}
+    one_d = beam1d_modes(20e-3, G, 1000.0, 0.2, 6)
+    bending = [(f, e) for f, e, kind in zip(one_d.frequency_hz, one_d.loss_factor, one_d.kind) if kind == "bending"]
+    df = [bending[n - 1][0] / flexural[n].frequency_hz - 1 for n in (1, 3, 4)]
+    de = [bending[n - 1][1] / flexural[n].loss_factor - 1 for n in (1, 3, 4)]
+    assert abs(df[0]) < 1e-4 and abs(de[0]) < 1e-3
+    assert df[1] == pytest.approx(0.030, abs=0.003) and de[1] == pytest.approx(-0.337, abs=0.01)
+    assert df[2] == pytest.approx(0.113, abs=0.005)
+    assert flexural[4].loss_factor / bending[3][1] == pytest.approx(3.73, abs=0.05)

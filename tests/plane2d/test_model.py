@@ -1,0 +1,111 @@
+"""The plane2d section model against the exact strip (simply supported) and closed-form beams."""
+
+import math
+
+import numpy as np
+import pytest
+
+from beamdamp.plane2d.exact import Layer, strip_modes
+from beamdamp.plane2d.model import Plane2D, solve_modes
+
+AL = Layer.from_E(1e-3, E=70e9, nu=0.33, density=2700)
+STEEL = Layer.from_E(0.5e-3, E=210e9, nu=0.3, density=7800)
+
+
+def core(h, G=0.2e6 * (1 + 0.3j), nu=0.45, rho=1000.0):
+    return Layer(h, G, nu, rho)
+
+
+SANDWICHES = {
+    # name: (layers, length, n_elements, layer_elements)
+    "thin": ([AL, core(0.5e-3, G=1e6 * (1 + 0.5j)), AL], 0.3, 80, (2, 2, 2)),
+    "thick": ([AL, core(20e-3), AL], 0.2, 50, (2, 4, 2)),
+    "asymmetric": ([STEEL, core(5e-3, G=0.5e6 * (1 + 0.8j), nu=0.3, rho=600.0), Layer.from_E(2e-3, E=70e9, nu=0.33,
+                                                                                            density=2700)],
+                   0.25, 60, (2, 4, 2)),
+}
+
+
+@pytest.mark.parametrize("name", sorted(SANDWICHES))
+def test_simply_supported_sandwich_matches_the_exact_strip(name):
+    """Every mode, whatever its shape (flexural, thickness shear, core modes), in frequency order:
+    f within 0.5 % and eta within 2 % (the issue's targets)."""
+    layers, length, n_el, n_layer = SANDWICHES[name]
+    exact = strip_modes(layers, length, "stress", n_modes=8)
+    model = Plane2D(length=length, width=0.01, layers=layers, support="simply-supported",
+                    n_elements=n_el, layer_elements=n_layer)
+    modes = solve_modes(model, 8)
+    assert modes.n_rigid == 1
+    assert modes.frequency_hz == pytest.approx([m.frequency_hz for m in exact], rel=5e-3)
+    assert modes.loss_factor == pytest.approx([m.loss_factor for m in exact], rel=2e-2)
+
+
+def test_plane_strain_thick_sandwich_matches_the_exact_strip():
+    layers = [AL, core(20e-3), AL]
+    exact = strip_modes(layers, 0.2, "strain", n_modes=5)
+    model = Plane2D(length=0.2, width=0.01, layers=layers, support="simply-supported", plane="strain",
+                    n_elements=40, layer_elements=(2, 4, 2))
+    modes = solve_modes(model, 5)
+    assert modes.frequency_hz == pytest.approx([m.frequency_hz for m in exact], rel=5e-3)
+    assert modes.loss_factor == pytest.approx([m.loss_factor for m in exact], rel=2e-2)
+
+
+def test_convergence_order_along_x():
+    """Biquadratic elements: eigenvalue error ~ h^4 (2p), reached from above (measured ratios per
+    halving 4.5, 5.8, 8.7 from 10 to 80 elements: the faces' element aspect ratio is still
+    shrinking); with the thickness resolved, 40 -> 80 elements divide the error by > 8 (order > 3)."""
+    layers = [AL, core(20e-3, G=0.2e6), AL]
+    exact = strip_modes(layers, 0.2, "stress", n_modes=3)[2].frequency_hz
+    err = []
+    for n in (40, 80):
+        model = Plane2D(length=0.2, width=0.01, layers=layers, support="simply-supported", n_elements=n,
+                        layer_elements=(2, 8, 2))
+        err.append(solve_modes(model, 3).frequency_hz[2] / exact - 1)
+    assert err[0] > err[1] > 0
+    assert err[0] / err[1] > 8
+
+
+# Euler–Bernoulli (beta L)_n of a uniform beam; a thin homogeneous strip in plane stress is that
+# beam up to O((h/L)^2) shear and rotary-inertia corrections
+BETA_L = {"cantilever": [1.8751040687, 4.6940911330, 7.8547574382],
+          "clamped-clamped": [4.7300407449, 7.8532046241, 10.9956078380],
+          "free-free": [4.7300407449, 7.8532046241, 10.9956078380]}
+RIGID = {"cantilever": 0, "clamped-clamped": 0, "free-free": 3}
+
+
+@pytest.mark.parametrize("support", sorted(BETA_L))
+def test_thin_homogeneous_beam_matches_euler_bernoulli(support):
+    h, L, E, rho = 2e-3, 0.2, 70e9, 2700.0
+    model = Plane2D(length=L, width=0.01, layers=[Layer.from_E(h, E=E, nu=0.3, density=rho)], support=support,
+                    n_elements=60, layer_elements=2)
+    modes = solve_modes(model, 3)
+    assert modes.n_rigid == RIGID[support]
+    f_eb = np.array(BETA_L[support]) ** 2 / L**2 * math.sqrt(E * h**2 / (12 * rho)) / (2 * math.pi)
+    assert modes.frequency_hz == pytest.approx(f_eb, rel=5e-3)
+    if support == "free-free":      # shear and rotary inertia lower them; a clamped section (u = w = 0
+        assert np.all(modes.frequency_hz < f_eb)      # over the height) also blocks Poisson's contraction
+    assert modes.kind == ["bending"] * 3
+
+
+def test_complex_core_modes_are_damped_and_real_core_modes_are_not():
+    layers = [AL, core(5e-3), AL]
+    model = Plane2D(length=0.2, width=0.01, layers=layers, support="cantilever", n_elements=30)
+    damped = solve_modes(model, 4)
+    elastic = solve_modes(model, 4, G_core=0.2e6)
+    assert np.all(damped.loss_factor > 0) and np.all(damped.loss_factor < 0.3)
+    assert np.all(elastic.loss_factor == 0)
+    assert set(model.timings) == {"assembly_s", "factorisation_s", "eigensolve_s"}
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    ({"support": "pinned"}, "support must be one of"),
+    ({"plane": "shell"}, "plane must be one of"),
+    ({"n_elements": 0}, "n_elements must be an integer >= 1"),
+    ({"layer_elements": (2, 2)}, "layer_elements must be"),
+    ({"layers": [Layer(1e-3, 1e6, 0.5, 1000.0)]}, r"layers\[0\].nu must be in"),
+])
+def test_bad_parameters_are_refused_naming_them(kwargs, message):
+    args = dict(length=0.2, width=0.01, layers=[AL, core(5e-3), AL], support="cantilever")
+    args.update(kwargs)
+    with pytest.raises(ValueError, match=message):
+        Plane2D(**args)

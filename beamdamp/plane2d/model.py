@@ -18,9 +18,9 @@ K complex symmetric without re-assembly.
 
 Assembly: the three scalar forms ∫ dphi_i/da dphi_k/db (a, b in {x, z}) and the mass form
 ∫ phi_i phi_k, per layer (a ``Basis`` on that layer's elements), combined into the blocks of the
-vector problem (dofs [u | w]). This is the vector form written out; the same energy assembled as one
-``ElementVector(ElementQuad2())`` form with ``sym_grad`` took 5.3 s for 200 x 10 elements against
-0.5 s for the scalar forms (measured, benchmarks/bench_plane2d.py).
+vector problem (dofs [u | w]). This is the vector form written out: the same energy assembled as one
+``ElementVector(ElementQuad2())`` form with ``sym_grad`` gives the same matrix (to 4e-16) at 5.2 times
+the CPU time (200 x 10 elements, ``python benchmarks/bench_plane2d.py --assembly``).
 
 Supports on the end sections x = 0, L (``skfem`` ``get_dofs``, eliminated with ``condense``):
 ``simply-supported`` w = 0 over both end sections, u free (the Navier conditions of
@@ -61,24 +61,30 @@ DEFAULT_ELEMENTS = 100
 DEFAULT_LAYER_ELEMENTS = 2         # per face; the core gets DEFAULT_CORE_ELEMENTS
 DEFAULT_CORE_ELEMENTS = 4
 
+# Plane strain with nu -> 0.5 locks the displacement element (lam -> infinity); measured on the thick
+# benchmark sandwich at the default mesh, max error over 6 modes: nu_c = 0.49: 0.07 %, 0.499: 0.42 %,
+# 0.4999: 1.6 %. Plane stress keeps lam = 2 G nu/(1 - nu) <= 2 G and does not lock (0.03 % at 0.4999).
+NU_MAX_PLANE_STRAIN = 0.499
+
 # 3 x 3 Gauss points: exact for the mass (degree 4 per direction) and the stiffness of the
 # biquadratic element on the rectangles of this mesh
 _INTORDER = 4
 
 
+# the stiffness forms carry a modulus field g per quadrature point (1 for the unit-modulus matrices)
 @BilinearForm
 def _dxdx(u, v, w):
-    return u.grad[0] * v.grad[0]
+    return w.g * u.grad[0] * v.grad[0]
 
 
 @BilinearForm
 def _dzdz(u, v, w):
-    return u.grad[1] * v.grad[1]
+    return w.g * u.grad[1] * v.grad[1]
 
 
 @BilinearForm
 def _dxdz(u, v, w):          # row (test) derivative z, column (trial) derivative x
-    return u.grad[0] * v.grad[1]
+    return w.g * u.grad[0] * v.grad[1]
 
 
 @BilinearForm
@@ -112,7 +118,7 @@ class Plane2D:
     def __init__(self, *, length: float, width: float, layers: Sequence[Layer], support: str,
                  plane: str = "stress", n_elements: int = DEFAULT_ELEMENTS,
                  layer_elements: int | Sequence[int] | None = None, core: int | None = None) -> None:
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         self.length, self.width = _positive("length", length), _positive("width", width)
         if support not in SUPPORTS:
             raise ValueError(f"support must be one of {', '.join(SUPPORTS)} (got {support!r})")
@@ -125,6 +131,10 @@ class Plane2D:
             _positive(f"layers[{j}].thickness", layer.thickness)
             if not -1.0 < layer.nu < 0.5:
                 raise ValueError(f"layers[{j}].nu must be in (-1, 0.5) (got {layer.nu})")
+            if plane == "strain" and layer.nu > NU_MAX_PLANE_STRAIN:
+                raise ValueError(f"layers[{j}].nu = {layer.nu} must be <= {NU_MAX_PLANE_STRAIN} in plane strain: the "
+                                 "displacement element locks volumetrically as nu -> 0.5 (0.4 % frequency error "
+                                 "at 0.499, 1.6 % at 0.4999); plane stress does not lock")
             if not abs(layer.G) > 0 or np.real(layer.G) <= 0:
                 raise ValueError(f"layers[{j}].G must have a real part > 0 (got {layer.G})")
             if not layer.density >= 0:
@@ -148,22 +158,36 @@ class Plane2D:
         self.n_total = 2 * self.N
         self._assemble()
         self._apply_support()
-        self.timings = {"assembly_s": time.perf_counter() - t0}
+        # wall and process-CPU seconds (CPU: what a shared machine's load does not inflate)
+        self.timings = {"assembly_s": time.perf_counter() - t0, "assembly_cpu_s": time.process_time() - c0}
 
     # ------------------------------------------------------------------ assembly
+    def _layer_stiffness(self, j: int, g) -> sp.csr_matrix:
+        """Full-dof stiffness of layer j with modulus g (Pa): scalar or one per quadrature point
+        (shape of ``x_core`` for the core), real or complex."""
+        sub = self._layer_basis[j]
+        shape = (sub.nelems, sub.X.shape[1])                    # (elements, quadrature points)
+        g = np.full(shape, g) if np.ndim(g) == 0 else np.asarray(g).reshape(shape)
+        if np.iscomplexobj(g):       # skfem's forms assemble real data: real and imaginary parts apart
+            return self._layer_stiffness(j, g.real) + 1j * self._layer_stiffness(j, g.imag)
+        Sxx, Szz, Sxz = asm(_dxdx, sub, g=g), asm(_dzdz, sub, g=g), asm(_dxdz, sub, g=g)
+        a = lame_ratio(self.layers[j].nu, self.plane)          # lam/G
+        # blocks [u | w]: energy (a + 2)(u_x^2 + w_z^2) + 2 a u_x w_z + (u_z + w_x)^2, times G
+        K = sp.bmat([[(a + 2) * Sxx + Szz, a * Sxz.T + Sxz],
+                     [a * Sxz + Sxz.T, Sxx + (a + 2) * Szz]], format="csr")
+        return self.width * K
+
     def _assemble(self) -> None:
         b = self.width
+        self._layer_basis = [Basis(self.mesh, ElementQuad2(), intorder=_INTORDER,
+                                   elements=np.flatnonzero(self.element_layer == j)) for j in range(len(self.layers))]
+        core_basis = self._layer_basis[self.core]
+        self.x_core = np.asarray(core_basis.global_coordinates())[0].ravel()   # core points, x (m)
+        self.z_core = np.asarray(core_basis.global_coordinates())[1].ravel()
         self._K_unit_full, M = [], None
         for j, layer in enumerate(self.layers):
-            sub = Basis(self.mesh, ElementQuad2(), intorder=_INTORDER,
-                        elements=np.flatnonzero(self.element_layer == j))
-            Sxx, Szz, Sxz = asm(_dxdx, sub), asm(_dzdz, sub), asm(_dxdz, sub)
-            a = lame_ratio(layer.nu, self.plane)          # lam/G; G = 1 here
-            # blocks [u | w]: energy (a + 2)(u_x^2 + w_z^2) + 2 a u_x w_z + (u_z + w_x)^2
-            K = sp.bmat([[(a + 2) * Sxx + Szz, a * Sxz.T + Sxz],
-                         [a * Sxz + Sxz.T, Sxx + (a + 2) * Szz]], format="csr")
-            self._K_unit_full.append(b * K)
-            Mj = layer.density * b * asm(_mass, sub)
+            self._K_unit_full.append(self._layer_stiffness(j, 1.0))
+            Mj = layer.density * b * asm(_mass, self._layer_basis[j])
             M = Mj if M is None else M + Mj
         self._M_full = sp.block_diag([M, M], format="csr")
         self._M_transverse_full = sp.block_diag([0 * M, M], format="csr")
@@ -217,7 +241,16 @@ class Plane2D:
         return G
 
     def stiffness(self, G_core=None) -> sp.csr_matrix:
-        """K = sum_j G_j K_j on the free dofs (N/m), real when every G_j is real."""
+        """K = sum_j G_j K_j on the free dofs (N/m), real when every G_j is real. ``G_core`` (Pa)
+        replaces the core's modulus: a scalar, or one value per core point (``x_core``, e.g. a
+        law's complex modulus at each point's strain amplitude), assembled with the core forms."""
+        if G_core is not None and np.ndim(G_core) > 0:
+            G_q = np.asarray(G_core)
+            if G_q.shape != self.x_core.shape:
+                raise ValueError(f"G_core must be a scalar or have shape {self.x_core.shape} (got {G_q.shape})")
+            K_core = condense(self._layer_stiffness(self.core, G_q), D=self.fixed_dofs, expand=False)
+            others = self.stiffness(G_core=0.0)
+            return (others + K_core).tocsr()
         G = self.moduli(G_core)
         cplx = any(np.imag(g) != 0 for g in G)
         K = sum((g if cplx else float(np.real(g))) * Kj for g, Kj in zip(G, self.K_unit))
@@ -273,7 +306,7 @@ def solve_modes(model: Plane2D, n_modes: int, G_core=None):
     symmetric K) about sigma < 0, below the spectrum, with one sparse LU of K - sigma M. Complex
     eigenvalue lambda = omega^2 = Omega^2 (1 + i eta): frequency_hz = sqrt(Re lambda)/2pi,
     loss_factor = Im lambda/Re lambda (docs/design.md). ``model.timings`` gains ``factorisation_s``
-    and ``eigensolve_s``.
+    and ``eigensolve_s`` (wall) and their ``_cpu_s`` (process CPU).
 
     Example: ``solve_modes(Plane2D(..., support="cantilever"), 10).frequency_hz``."""
     from beamdamp.analyses.modal import Modes
@@ -289,12 +322,12 @@ def solve_modes(model: Plane2D, n_modes: int, G_core=None):
     sec = model.section()
     sigma = -0.01 * (math.pi / model.length) ** 4 * sec["EI_layers"] / sec["mass_per_length"]
     cplx = np.iscomplexobj(K.data)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     # K - sigma M has a positive definite (Hermitian part of its) real part: LU without pivoting is
     # stable, and the symmetric minimum-degree ordering keeps the fill that of a Cholesky factor
     lu = sla.splu((K - sigma * M).tocsc(), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
                   options={"SymmetricMode": True})
-    t1 = time.perf_counter()
+    t1, c1 = time.perf_counter(), time.process_time()
     OPinv = sla.LinearOperator(K.shape, matvec=lu.solve, dtype=complex if cplx else float)
     v0 = np.random.default_rng(0).standard_normal(model.n)       # repeatable digits
     if cplx:
@@ -302,7 +335,8 @@ def solve_modes(model: Plane2D, n_modes: int, G_core=None):
     else:
         lam, vec = sla.eigsh(K, k=k, M=M, sigma=sigma, which="LM", v0=v0, OPinv=OPinv)
         lam = lam.astype(complex)
-    model.timings.update(factorisation_s=t1 - t0, eigensolve_s=time.perf_counter() - t1)
+    model.timings.update(factorisation_s=t1 - t0, eigensolve_s=time.perf_counter() - t1,
+                         factorisation_cpu_s=c1 - c0, eigensolve_cpu_s=time.process_time() - c1)
     norm = np.einsum("ij,ij->j", vec.conj(), M @ vec).real
     rigid_share = (np.abs(R.T @ (M @ vec)) ** 2).sum(axis=0) / norm if n_rigid else np.zeros(k)
     elastic = np.flatnonzero(rigid_share < 0.5)

@@ -94,7 +94,7 @@ def test_complex_core_modes_are_damped_and_real_core_modes_are_not():
     elastic = solve_modes(model, 4, G_core=0.2e6)
     assert np.all(damped.loss_factor > 0) and np.all(damped.loss_factor < 0.3)
     assert np.all(elastic.loss_factor == 0)
-    assert set(model.timings) == {"assembly_s", "factorisation_s", "eigensolve_s"}
+    assert {"assembly_s", "factorisation_s", "eigensolve_s"} <= set(model.timings)
 
 
 @pytest.mark.parametrize("kwargs, message", [
@@ -103,9 +103,45 @@ def test_complex_core_modes_are_damped_and_real_core_modes_are_not():
     ({"n_elements": 0}, "n_elements must be an integer >= 1"),
     ({"layer_elements": (2, 2)}, "layer_elements must be"),
     ({"layers": [Layer(1e-3, 1e6, 0.5, 1000.0)]}, r"layers\[0\].nu must be in"),
+    ({"layers": [AL, core(5e-3, nu=0.4999), AL], "plane": "strain"}, r"layers\[1\].nu = 0.4999 must be <= 0.499"),
 ])
 def test_bad_parameters_are_refused_naming_them(kwargs, message):
     args = dict(length=0.2, width=0.01, layers=[AL, core(5e-3), AL], support="cantilever")
     args.update(kwargs)
     with pytest.raises(ValueError, match=message):
         Plane2D(**args)
+
+
+def test_near_incompressible_core_in_plane_stress_does_not_lock():
+    """nu_c = 0.4999: plane stress keeps lam <= 2G (no volumetric locking); plane strain is refused."""
+    layers = [AL, core(20e-3, nu=0.4999), AL]
+    exact = strip_modes(layers, 0.2, "stress", n_modes=4)
+    modes = solve_modes(Plane2D(length=0.2, width=0.01, layers=layers, support="simply-supported", n_elements=40), 4)
+    assert modes.frequency_hz == pytest.approx([m.frequency_hz for m in exact], rel=5e-3)
+    assert modes.loss_factor == pytest.approx([m.loss_factor for m in exact], rel=2e-2)
+
+
+def test_very_thin_faces_on_a_core_a_million_times_softer():
+    """h_f/L = 1e-3 (elements 20 times longer than thick in the faces) and G_c = G_f/1e6: no shear
+    locking of the faces, no loss of the core's damping."""
+    face = Layer.from_E(0.2e-3, E=70e9, nu=0.33, density=2700)
+    layers = [face, Layer(5e-3, face.G * 1e-6 * (1 + 0.3j), 0.45, 100.0), face]
+    exact = strip_modes(layers, 0.2, "stress", n_modes=4)
+    modes = solve_modes(Plane2D(length=0.2, width=0.01, layers=layers, support="simply-supported"), 4)
+    assert modes.frequency_hz == pytest.approx([m.frequency_hz for m in exact], rel=5e-3)
+    assert modes.loss_factor == pytest.approx([m.loss_factor for m in exact], rel=2e-2)
+
+
+def test_per_point_core_modulus_is_assembled_by_the_core_forms():
+    """A modulus per core point (the hook for amplitude-dependent laws): uniform values reproduce the
+    scalar stiffness; a core twice as stiff on its left half raises every frequency, bounded by the
+    uniformly stiffer core."""
+    model = Plane2D(length=0.2, width=0.01, layers=[AL, core(5e-3), AL], support="cantilever", n_elements=20)
+    G = 0.2e6 * (1 + 0.3j)
+    uniform = model.stiffness(np.full(model.x_core.shape, G))
+    assert abs(uniform - model.stiffness(G)).max() <= 1e-12 * abs(model.stiffness(G)).max()
+    f = lambda G_core: solve_modes(model, 3, G_core=G_core).frequency_hz  # noqa: E731
+    half = np.where(model.x_core < 0.1, 2 * G, G)
+    assert np.all(f(G) < f(half)) and np.all(f(half) < f(2 * G))
+    with pytest.raises(ValueError, match="G_core must be a scalar or have shape"):
+        model.stiffness(np.ones(3))

@@ -1,0 +1,80 @@
+"""Validity map of the 1D layerwise model: beam1d against the exact plane-stress strip.
+
+    python benchmarks/validity_beam1d.py            # table (stdout) + docs/figures/plane2d_validity_map.png
+
+Simply supported three-layer sandwich, aluminium faces h_f = 1 mm (E_f = 70 GPa, nu = 0.33,
+2700 kg/m^3), L = 0.2 m, viscoelastic core G_c (1 + 0.3 i), density 1000 kg/m^3. Varied: h_c/L,
+G_c/E_f, nu_c. For flexural modes n = 1..4 (the lowest root of wavenumber n pi/L of
+``beamdamp.plane2d.exact.strip_modes``; the 1D model's n-th bending mode): the relative errors
+f_1D/f - 1 and eta_1D/eta - 1 (docs/plane2d.md, "Validity map of beam1d").
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from pathlib import Path
+
+import numpy as np
+
+from beamdamp.analyses.modal import solve_modes
+from beamdamp.beam1d import Beam1D
+from beamdamp.plane2d.exact import Layer, strip_modes
+
+E_F, NU_F, RHO_F, H_F, L, ETA, RHO_C = 70e9, 0.33, 2700.0, 1e-3, 0.2, 0.3, 1000.0
+H_RATIOS = (0.0025, 0.01, 0.04, 0.1)
+G_RATIOS = (1e-6, 1e-5, 1e-4)
+NUS = (0.3, 0.45)
+N_FLEX = 4
+
+
+def errors(h_ratio: float, g_ratio: float, nu_c: float) -> tuple[np.ndarray, np.ndarray]:
+    h_c, G = h_ratio * L, g_ratio * E_F * (1 + 1j * ETA)
+    face = Layer.from_E(H_F, E=E_F, nu=NU_F, density=RHO_F)
+    beam = Beam1D(length=L, width=0.01, h_bottom=H_F, h_core=h_c, h_top=H_F, E_bottom=E_F, E_top=E_F,
+                  rho_bottom=RHO_F, rho_core=RHO_C, rho_top=RHO_F, support="simply-supported", n_elements=100)
+    one_d = solve_modes(beam, G, N_FLEX + 3)
+    bending = [(f, e) for f, e, kind in zip(one_d.frequency_hz, one_d.loss_factor, one_d.kind) if kind == "bending"]
+    # every exact mode up to twice the 1D mode 4 (the exact flexural modes lie below or near the 1D ones)
+    exact = strip_modes([face, Layer(h_c, G, nu_c, RHO_C), face], L, "stress", f_max=2 * bending[N_FLEX - 1][0])
+    flexural = {m.n: m for m in exact if m.branch == 0 and m.n > 0}
+    df = np.array([bending[n - 1][0] / flexural[n].frequency_hz - 1 for n in range(1, N_FLEX + 1)])
+    de = np.array([bending[n - 1][1] / flexural[n].loss_factor - 1 for n in range(1, N_FLEX + 1)])
+    return df, de
+
+
+def main() -> None:
+    rows = {}
+    print("| h_c/L | G_c/E_f | nu_c | f error, modes 1-4 (%) | eta error, modes 1-4 (%) |")
+    print("|---|---|---|---|---|")
+    for h, g, nu in itertools.product(H_RATIOS, G_RATIOS, NUS):
+        df, de = errors(h, g, nu)
+        rows[h, g, nu] = (df, de)
+        print(f"| {h:g} | {g:g} | {nu:g} | " + ", ".join(f"{100 * v:+.2f}" for v in df) + " | "
+              + ", ".join(f"{100 * v:+.1f}" for v in de) + " |", flush=True)
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4), sharey=True)
+    for ax, (label, which) in zip(axes, (("|f error| (%)", 0), ("|eta error| (%)", 1))):
+        for (g, nu), marker in zip(itertools.product(G_RATIOS, NUS), "os^vDx"):
+            for n, color in zip(range(N_FLEX), ("C0", "C1", "C2", "C3")):
+                y = [100 * abs(rows[h, g, nu][which][n]) for h in H_RATIOS]
+                ax.loglog(H_RATIOS, np.maximum(y, 1e-4), marker=marker, color=color, lw=0.8,
+                          label=f"mode {n + 1}" if (g, nu) == (G_RATIOS[0], NUS[0]) else None)
+        ax.axhline(2.0, color="k", ls="--", lw=0.8)
+        ax.set_xlabel("h_c / L")
+        ax.set_title(label)
+        ax.grid(True, which="both", alpha=0.3)
+    axes[0].set_ylabel("beam1d vs exact strip (%)")
+    axes[0].legend(title=f"markers: G_c/E_f {G_RATIOS}, nu_c {NUS}", fontsize=7, title_fontsize=7)
+    fig.tight_layout()
+    out = Path(__file__).resolve().parents[1] / "docs" / "figures" / "plane2d_validity_map.png"
+    fig.savefig(out, dpi=120)
+    print(f"\nfigure: {out.relative_to(out.parents[2])}")
+
+
+if __name__ == "__main__":
+    main()

@@ -46,8 +46,9 @@ CONNECT_TIMEOUT_S = 8.0
 
 @dataclass(frozen=True)
 class Key:
-    """One spec key: default, kind ("float", "int", "floats": a list of floats), allowed range
-    lo..hi (open or closed ends), the range as users read it, and what it means (with its unit)."""
+    """One spec key: default, kind ("float", "int", "floats": a list of floats; "choice": one of
+    the strings in lo), allowed range lo..hi (open or closed ends), the range as users read it, and
+    what it means (with its unit)."""
 
     default: object
     kind: str
@@ -87,6 +88,11 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "cycles": Key(3, "int", 2, _INF, False, False, ">= 2 and > skip_cycles", "shear cycles per run"),
         "inertial_number": Key(1e-3, "float", 0, 1, True, False, "(0, 1]",
                                "I = gamma_dot_max r_mean / sqrt(P / rho), sets the shear frequency"),
+        "shear_control": Key("auto", "choice", ("auto", "volume", "pressure"), None, False, False,
+                             '"auto", "volume" or "pressure"',
+                             "pressure: the y walls hold the mean stress at P during the shear, every loop at P "
+                             "(needs [state] pressure); volume: constant-volume shear, the paper's, the mean stress "
+                             "drifts with dilatancy; auto (default): pressure with [state] pressure, volume with phi"),
     },
     "numerics": {
         "samples_per_cycle": Key(200, "int", 8, _INF, False, False, ">= 8", "samples written per cycle"),
@@ -106,7 +112,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
 }
 
 #: Spec key -> dem.protocol.ShearInputs field, for every key that is a field there.
-SHEAR_FIELDS = ("E", "nu", "rho", "mu", "radius", "polydispersity", "n", "cycles", "inertial_number",
+SHEAR_FIELDS = ("E", "nu", "rho", "mu", "radius", "polydispersity", "n", "cycles", "inertial_number", "shear_control",
                 "samples_per_cycle", "skip_cycles", "dt_factor", "compression_speed", "compression_mu",
                 "preparation_damping", "relax_tol", "max_hours")
 
@@ -129,6 +135,10 @@ def _check_value(table: str, name: str, key: Key, value, source) -> object:
             raise ValueError(f"{label} must be {key.range_text}, got {v!r}")
         return v
 
+    if key.kind == "choice":
+        if value not in key.lo:
+            raise ValueError(f"{label} must be {key.range_text}, got {value!r}")
+        return value
     if key.kind == "floats":
         values = value if isinstance(value, list) else [value]
         if not values:
@@ -177,6 +187,8 @@ def normalize_spec(raw: dict, source=None) -> dict:
         if "pressure" in raw["state"]:
             raise ValueError(f"{_where(source)}[state] give either pressure or phi, not both")
         del state["pressure"]
+    if spec["campaign"]["shear_control"] == "auto":
+        spec["campaign"]["shear_control"] = "pressure" if "pressure" in state else "volume"
     if spec["numerics"]["skip_cycles"] >= spec["campaign"]["cycles"]:
         raise ValueError(f"{_where(source)}[numerics] skip_cycles must be < [campaign] cycles "
                          f"({spec['campaign']['cycles']}), got {spec['numerics']['skip_cycles']}")

@@ -46,6 +46,7 @@ TIMESERIES_UNITS = {
     "D_damping": "J",
     "W_walls": "J",
     "D_incremental": "J",  # work into Yade's incremental shear spring beyond its sliding loss (0 by default)
+    "volume": "m^3",  # box volume: constant under volume control, the y walls' servo moves it under pressure control
 }
 TIMESERIES_COLUMNS = list(TIMESERIES_UNITS)
 
@@ -254,13 +255,24 @@ def noise_floor(tau: np.ndarray, P: np.ndarray, gamma_m: float) -> dict:
     }
 
 
-def work_of_tau(ts: dict[str, np.ndarray], volume: float, theta_m: float, omega: float) -> float:
-    """V * integral of tau dgamma over the record (J), by the trapezoidal rule in time with the exact
+def work_of_tau(ts: dict[str, np.ndarray], volume, theta_m: float, omega: float) -> float:
+    """Integral of V tau dgamma over the record (J), by the trapezoidal rule in time with the exact
     rate dgamma/dt = theta_m omega cos(omega t) / cos^2(theta): far more accurate than the rule in
-    gamma on coarse samples (the integrand is periodic and smooth between stick-slip events)."""
+    gamma on coarse samples (the integrand is periodic and smooth between stick-slip events).
+    ``volume``: V (m^3), a constant or one value per sample."""
     t = ts["t"]
-    rate = ts["tau"] * theta_m * omega * np.cos(omega * t) / np.cos(ts["theta"]) ** 2
-    return float(volume * np.sum(0.5 * (rate[1:] + rate[:-1]) * np.diff(t)))
+    rate = volume * ts["tau"] * theta_m * omega * np.cos(omega * t) / np.cos(ts["theta"]) ** 2
+    return float(np.sum(0.5 * (rate[1:] + rate[:-1]) * np.diff(t)))
+
+
+def work_of_volume_change(ts: dict[str, np.ndarray]) -> float:
+    """-integral of sigma_yy dV over the record (J, trapezoidal): the work of the y walls that move
+    under the pressure-controlled shear (compression-positive sigma_yy; 0 at constant volume or for
+    records without a volume column)."""
+    if "volume" not in ts:
+        return 0.0
+    s = ts["sigma_yy"]
+    return float(-np.sum(0.5 * (s[1:] + s[:-1]) * np.diff(ts["volume"])))
 
 
 def shear_checks(ts: dict[str, np.ndarray], volume: float, theta_m: float, omega: float) -> dict:
@@ -268,8 +280,9 @@ def shear_checks(ts: dict[str, np.ndarray], volume: float, theta_m: float, omega
 
     - ``energy_balance_error``: |dW_walls - (dE_el + dE_kin + dD_friction + dD_damping + dD_incremental)| / dW_walls
       over the shear phase (W_walls from the engine: the work the walls did on the grains).
-    - ``work_tau_vs_walls``: (V * integral(tau dgamma) - dW_walls) / dW_walls (:func:`work_of_tau`),
-      which checks the work-conjugate tau against the engine's wall work.
+    - ``work_tau_vs_walls``: (integral(V tau dgamma) - integral(sigma_yy dV) - dW_walls) / dW_walls
+      (:func:`work_of_tau`, :func:`work_of_volume_change`), which checks the work-conjugate tau against
+      the engine's wall work.
     - ``tau_wall_vs_love_weber``: rms(tau - tau_love_weber) / rms(tau) over the samples.
     - ``P_wall_vs_love_weber``: mean |P - P_love_weber| / mean P.
     """
@@ -278,7 +291,7 @@ def shear_checks(ts: dict[str, np.ndarray], volume: float, theta_m: float, omega
     d_diss = (ts["D_friction"][-1] - ts["D_friction"][0]) + (ts["D_damping"][-1] - ts["D_damping"][0])
     if "D_incremental" in ts:  # run folders written before the column existed have none
         d_diss += ts["D_incremental"][-1] - ts["D_incremental"][0]
-    w_tau = work_of_tau(ts, volume, theta_m, omega)
+    w_tau = work_of_tau(ts, ts["volume"] if "volume" in ts else volume, theta_m, omega) + work_of_volume_change(ts)
     checks = {
         "energy_balance_error": abs(dW - d_stored - d_diss) / abs(dW) if dW else None,
         "work_tau_vs_walls": (w_tau - dW) / abs(dW) if dW else None,

@@ -72,6 +72,19 @@ SERVO_LAW = ("constant-speed compression to phi = 0.40, then isotropic wall serv
              "P_target and E_kin(jammed) <= 1000 relax_tol E_el (3 updates), then relaxation at fixed walls")
 #: Accepted |P_relaxed - P_target| / P_target of a prepared packing, and the servo rounds allowed.
 PRESSURE_TOLERANCE = 0.05
+#: Pressure-controlled shear: the y walls' proportional servo corrects a pressure error over
+#: T_c = 1/SHEAR_SERVO_RESPONSE of the shear period and updates every T_c; its stiffness is the EMT bulk
+#: modulus at the prepared P, an upper bound of the packing's, so each update undershoots rather than rings.
+#: Measured (glass, 30 kPa, 250 grains, gamma_m 1e-2, one packing, 200 samples per cycle,
+#: docs/dem-protocol.md): T_c = period/200 updated once per sample held P within 8 % rms (eta 0.657),
+#: period/400 4 % (0.667), period/800 updated every T_c 1.8 % (0.681); period/1600 rang (P 4.7 % rms,
+#: the tau work off the wall work by 13 %) for the same eta.
+SHEAR_SERVO_RESPONSE = 800.0
+#: rms of P / P_target - 1 over the permanent cycles above which a pressure-controlled shear warns.
+SHEAR_SERVO_WARN = 0.05
+SHEAR_SERVO_LAW = ("every T_c = period / 800, the y walls move symmetrically at v = (P_target - P) H / (2 K_EMT T_c), "
+                   " |v| <= gamma_m omega H / 2: P the mean wall stress, H the box height, "
+                   "K_EMT the effective-medium bulk modulus at the prepared pressure")
 MAX_SERVO_ROUNDS = 4
 #: Accepted P / E: Hertz contacts with small overlaps (delta / r ~ (P/E)^(2/3) <= ~5 %).
 PRESSURE_OVER_E = (1e-9, 2e-2)
@@ -110,6 +123,10 @@ class ShearInputs:
     transits of the box (quasi-static at small gamma_m, where I alone would ask for a fast drive;
     None: 200 under pressure control, none otherwise); noise_cycle: under pressure control, one
     unsheared cycle before the shear measures the noise floor of tau, E_diss and eta.
+    shear_control: "volume" (the x walls rotate, the box keeps its volume: the paper's protocol) or
+    "pressure" (under pressure control only: the y walls follow :data:`SHEAR_SERVO_LAW` so that the
+    mean wall stress stays at P while the grains dilate or contract, the loop belongs to P at every
+    amplitude).
 
     Example: ``ShearInputs(n=1000, phi=0.64, gamma_m=0.1, cycles=3)``
     """
@@ -150,6 +167,7 @@ class ShearInputs:
     servo_tol: float = 0.01
     min_period_transits: float | None = None
     noise_cycle: bool = True
+    shear_control: str = "volume"
 
     def validate(self) -> None:
         """Raise ValueError naming the first parameter outside its allowed range."""
@@ -161,6 +179,11 @@ class ShearInputs:
                     f"pressure must be in [{PRESSURE_OVER_E[0]:g}, {PRESSURE_OVER_E[1]:g}] E = "
                     f"[{PRESSURE_OVER_E[0] * self.E:.3g}, {PRESSURE_OVER_E[1] * self.E:.3g}] Pa for these grains "
                     f"(Hertz contacts, small overlaps), got {self.pressure:g} (P/E = {ratio:.3g})")
+        if self.shear_control not in ("volume", "pressure"):
+            raise ValueError(f"shear_control must be 'volume' or 'pressure', got {self.shear_control!r}")
+        if self.shear_control == "pressure" and self.pressure is None:
+            raise ValueError("shear_control = 'pressure' needs pressure (the target of the y walls' servo); "
+                             "with phi the box is prepared by volume")
         if self.time_step not in ("auto", "rayleigh", "contact"):
             raise ValueError(f"time_step must be 'auto', 'rayleigh' or 'contact', got {self.time_step!r}")
         if self.contact_conventions not in ("default", "yade"):
@@ -474,7 +497,7 @@ def _shear_row(sim, m, derived: dict) -> list[float]:
     # the phase from the integer step count: exactly periodic, gamma = 0 exactly at cycle boundaries
     # (the engine's theta(t) agrees to round-off)
     theta = derived["theta_m"] * np.sin(2.0 * np.pi * (n % derived["steps_per_cycle"]) / derived["steps_per_cycle"])
-    sides = np.asarray(derived["box_hi"]) - np.asarray(derived["box_lo"])
+    sides = _shear_sides(sim, derived)
     V = float(np.prod(sides))
     moment = np.asarray(_field(m, "wall_moment"))
     mz = moment[0, 2] + moment[1, 2]
@@ -489,8 +512,17 @@ def _shear_row(sim, m, derived: dict) -> list[float]:
         float(-lw[0, 1]), *map(float, sigma), P, float(np.trace(lw) / 3.0),
         float(_field(m, "Z")), float(_field(m, "Z_no_rattlers")), n_contacts,
         float(_field(m, "n_sliding")) / n_contacts if n_contacts else 0.0,
-        e_kin, e_el, d_fric, d_damp, w_walls, float(_field(m, "dissipated_incremental")),
+        e_kin, e_el, d_fric, d_damp, w_walls, float(_field(m, "dissipated_incremental")), V,
     ]
+
+
+def _shear_sides(sim, derived: dict) -> np.ndarray:
+    """Box sides (3,) during the shear: the prepared box, with the y walls' current height under
+    pressure control (they move; the rotating x walls keep their pivots, the z walls stay)."""
+    sides = np.asarray(derived["box_hi"], dtype=float) - np.asarray(derived["box_lo"], dtype=float)
+    if derived.get("shear_control") == "pressure":
+        sides[1] = _box_sides(sim)[1]
+    return sides
 
 
 def _prep_row(sim, m, phase_code: int, side: float, volume_spheres: float) -> list[float]:
@@ -760,6 +792,11 @@ class _Driver:
         every = max(1, int(np.ceil(2.0 * np.pi / (omega * d["dt"]) / inp.samples_per_cycle)))
         steps = every * inp.samples_per_cycle
         omega = 2.0 * np.pi / (steps * d["dt"])
+        d["shear_control"] = inp.shear_control
+        if inp.shear_control == "pressure":
+            phi = float(d.get("phi_achieved", d["phi"]))
+            d.update(shear_servo_law=SHEAR_SERVO_LAW,
+                     shear_servo_K=_servo_scales(inp, phi, P, float(d["box_hi"][1] - d["box_lo"][1]))[0])
         d.update(theta_m=theta_m, omega=omega, sample_every=every, steps_per_cycle=steps,
                  inertial_number=theta_m * omega * d["r_mean"] / np.sqrt(P / inp.rho), volume=float(np.prod(
                      np.asarray(d["box_hi"]) - np.asarray(d["box_lo"]))))
@@ -802,7 +839,8 @@ class _Driver:
         t_start = time.perf_counter()
         engine_s = 0.0
         while self.rows + len(buffer) < total_rows:
-            engine_s += self.advance(d["sample_every"])
+            engine_s += self._advance_servoed(d["sample_every"]) if inp.shear_control == "pressure" \
+                else self.advance(d["sample_every"])
             buffer.append(_shear_row(sim, sim.measure(), d))
             done_rows = self.rows + len(buffer)
             if inp.snapshots and (done_rows - 1) % inp.snapshots == 0:
@@ -819,6 +857,30 @@ class _Driver:
                 self.checkpoint("shear", force=self.rows == total_rows)
         self.bar.close()
 
+    def _advance_servoed(self, n: int) -> float:
+        """``n`` steps in chunks of T_c, each followed by the y walls' update of
+        :data:`SHEAR_SERVO_LAW`; returns the engine seconds."""
+        d, sim, inp = self.derived, self.sim, self.inputs
+        t_c = 2.0 * np.pi / d["omega"] / SHEAR_SERVO_RESPONSE
+        # updates every T_c whatever the sampling (a gain of K_packing / K_EMT < 1 per update)
+        updates = max(1, round(SHEAR_SERVO_RESPONSE / inp.samples_per_cycle))
+        engine_s, done = 0.0, 0
+        for k in range(updates):
+            chunk = (n * (k + 1)) // updates - done
+            if chunk == 0:
+                continue
+            engine_s += self.advance(chunk)
+            done += chunk
+            step = sim.step - d["shear_start_step"]
+            theta = d["theta_m"] * np.sin(2.0 * np.pi * (step % d["steps_per_cycle"]) / d["steps_per_cycle"])
+            sides = _shear_sides(sim, d)
+            _, P = _wall_stress_state({"wall_force": sim.wall_force}, sides, theta)
+            H = float(sides[1])
+            cap = 0.5 * d["theta_m"] * d["omega"] * H
+            v = float(np.clip((inp.pressure - P) * H / (2.0 * d["shear_servo_K"] * t_c), -cap, cap))
+            sim.set_wall_velocities([[0.0, v, 0.0], [0.0, -v, 0.0]], walls=[2, 3])
+        return engine_s
+
     def finish(self) -> None:
         """Metrics and checks from timeseries.csv; run.json completed."""
         d, inp, run = self.derived, self.inputs, self.run
@@ -827,6 +889,12 @@ class _Driver:
         metrics = measure.shear_metrics(ts, inp.samples_per_cycle, skip_cycles=skip) if inp.cycles > skip else None
         all_cycles = measure.loop_metrics_window(ts["gamma"], ts["tau"], measure.cycle_windows(len(ts["t"]), inp.samples_per_cycle))
         checks = measure.shear_checks(ts, d["volume"], d["theta_m"], d["omega"])
+        if d.get("shear_control") == "pressure" and metrics is not None:
+            a = min(skip, inp.cycles - 1) * inp.samples_per_cycle
+            dev = ts["P"][a:] / inp.pressure - 1.0
+            checks["P_servo_rms"] = float(np.sqrt(np.mean(dev ** 2)))
+            checks["P_servo_max"] = float(np.max(np.abs(dev)))
+            checks["volume_change"] = float(ts["volume"][-1] / ts["volume"][0] - 1.0)
         checks.update({f"periodicity_{k}": v for k, v in measure.periodicity(all_cycles).items()})
         checks["relaxation_converged"] = d.get("relaxation_converged")
         progress = run["progress"]
@@ -848,9 +916,16 @@ class _Driver:
             checks["P_mean_vs_prepared"] = drift
             if abs(drift) > SHEAR_DRIFT_WARN:
                 warnings.append(
-                    f"pressure = {inp.pressure:g} Pa: the mean stress moved by {drift:+.0%} during the constant-volume "
-                    f"shear (P_mean = {metrics['P_mean']:.4g} Pa): the loop belongs to P_mean, not to the target "
-                    "(a loose packing contracts, a dense one dilates; smaller gamma_m or a denser preparation)")
+                    f"pressure = {inp.pressure:g} Pa: the mean stress moved by {drift:+.0%} during the "
+                    f"{'constant-volume ' if inp.shear_control == 'volume' else ''}shear (P_mean = "
+                    f"{metrics['P_mean']:.4g} Pa): the loop belongs to P_mean, not to the target "
+                    + ("(a loose packing contracts, a dense one dilates; --shear-control pressure holds P)"
+                       if inp.shear_control == "volume" else "(the y walls' servo could not follow the dilatancy)"))
+        if checks.get("P_servo_rms") is not None and checks["P_servo_rms"] > SHEAR_SERVO_WARN:
+            warnings.append(
+                f"shear_control = 'pressure': the y walls' servo held the mean stress only within "
+                f"{checks['P_servo_rms']:.1%} rms (max {checks['P_servo_max']:.0%}) of {inp.pressure:g} Pa, more than "
+                f"{SHEAR_SERVO_WARN:.0%}: the loop is not at one pressure (a longer period, --min-period-transits, helps)")
         if d.get("relaxation_converged") is False:
             warnings.append(
                 f"relax_tol = {inp.relax_tol:g}: the relaxation did not meet its criterion within max_relax_steps = "

@@ -255,20 +255,23 @@ class Simulation:
         self._evaluate(dt_inc=0.0)
         self.acc[4] = self._power
 
-    def set_wall_velocities(self, velocity) -> None:
-        """All walls translate at ``velocity`` (nw, 3) m/s from now on, none rotating: the
+    def set_wall_velocities(self, velocity, walls=None) -> None:
+        """Walls translate at ``velocity`` (nw, 3) m/s from now on, none rotating: the
         servo-controlled preparation's update, one force re-evaluation for all walls (the
-        per-wall :meth:`set_wall_motion` costs one each)."""
-        vel = np.asarray(velocity, dtype=float).reshape(self.wpoint.shape)
+        per-wall :meth:`set_wall_motion` costs one each). ``walls``: indices of the walls to set
+        (``velocity`` then (len(walls), 3)); the others keep their motion, rotation included (the
+        pressure-controlled shear servoes the y walls while the x walls rotate)."""
+        k = np.arange(self.wpoint.shape[0]) if walls is None else np.asarray(walls, dtype=np.int64).reshape(-1)
+        vel = np.asarray(velocity, dtype=float).reshape(k.size, 3)
         if not np.all(np.isfinite(vel)):
             raise ValueError("velocity must be finite")
-        self.wpoint[:] = self.cur[:, 0:3]
-        self.wnormal[:] = self.cur[:, 3:6]
-        self.wpivot[:] = self.cur[:, 6:9]
-        self.wvel[:] = vel
-        self.wtheta_m[:] = 0.0
-        self.womega[:] = 0.0
-        self.wt0[:] = self.t
+        self.wpoint[k] = self.cur[k, 0:3]
+        self.wnormal[k] = self.cur[k, 3:6]
+        self.wpivot[k] = self.cur[k, 6:9]
+        self.wvel[k] = vel
+        self.wtheta_m[k] = 0.0
+        self.womega[k] = 0.0
+        self.wt0[k] = self.t
         self._evaluate(dt_inc=0.0)
         self.acc[4] = self._power
 

@@ -93,6 +93,11 @@ def register(subparsers) -> None:
                    "amplitudes stay quasi-static (unset: 200 with --pressure, none otherwise)")
     n.add_argument("--no-noise-cycle", dest="noise_cycle", action="store_false", default=None,
                    help="--pressure only: skip the unsheared cycle that measures the noise floor of eta")
+    n.add_argument("--shear-control", choices=("volume", "pressure"),
+                   help="--pressure only: volume (default) = the paper's constant-volume shear, the mean stress "
+                   "drifts with dilatancy (+18 %% at gamma_m 1e-3, x4.6 at 1e-2 for glass at 30 kPa); pressure = the "
+                   "y walls are servoed to hold the mean stress at --pressure, so every amplitude's loop belongs "
+                   "to that pressure")
     n.add_argument("--samples-per-cycle", type=int, help="samples written per cycle (default 200)")
     n.add_argument("--snapshots", type=int, help="write a VTK snapshot every K samples (default 0: none)")
     n.add_argument("--compression-speed", type=float,
@@ -137,6 +142,7 @@ OPTION_FIELDS = {
     "max_hours": "max_hours", "yes": "yes", "pressure": "pressure", "time_step": "time_step",
     "contact_dt_factor": "contact_dt_factor", "preparation_inertial_number": "preparation_inertial_number",
     "servo_tol": "servo_tol", "min_period_transits": "min_period_transits", "noise_cycle": "noise_cycle",
+    "shear_control": "shear_control",
 }
 
 

@@ -131,3 +131,27 @@ def test_shear_from_prepared_state_repeats_the_run(glass_run, tmp_path):
         run_shear(ShearInputs(**{**TINY_P, "packing": str(prepared), "pressure": 60e3}), tmp_path / "x", progress=False)
     with pytest.raises(ValueError, match="^E: the prepared state"):
         run_shear(ShearInputs(**{**TINY_P, "packing": str(prepared), "E": 70e9}), tmp_path / "y", progress=False)
+
+
+def test_pressure_controlled_shear_holds_p_where_constant_volume_drifts(glass_run, tmp_path):
+    """The same prepared grains sheared at gamma_m = 3e-3 both ways: at constant volume the mean
+    stress leaves the target (dilatancy: +16 % for these 40 grains); with the y walls servoed it
+    stays there and the box volume breathes. (The tau work against the wall work, with the y walls'
+    volume work, needs the default 200 samples per cycle: docs/dem-protocol.md.)"""
+    prepared = str(glass_run.folder / "prepared.npz")
+    common = {**TINY_P, "gamma_m": 3e-3, "cycles": 3, "packing": prepared, "noise_cycle": False}
+    vol = run_shear(ShearInputs(**common), tmp_path / "volume", progress=False)
+    prs = run_shear(ShearInputs(**common, shear_control="pressure"), tmp_path / "pressure", progress=False)
+    drift_v = vol.run["metrics"]["P_mean"] / 30e3 - 1.0
+    drift_p = prs.run["metrics"]["P_mean"] / 30e3 - 1.0
+    assert abs(drift_p) < 0.05 < 0.10 < abs(drift_v)
+    assert prs.run["checks"]["P_servo_rms"] < 0.10
+    assert np.ptp(prs.timeseries["volume"]) > 0.0 and np.ptp(vol.timeseries["volume"]) == 0.0
+    assert prs.run["derived"]["shear_control"] == "pressure" and "y walls" in prs.run["derived"]["shear_servo_law"]
+
+
+def test_pressure_controlled_shear_needs_a_pressure():
+    with pytest.raises(ValueError, match="shear_control = 'pressure' needs pressure"):
+        ShearInputs(phi=0.64, shear_control="pressure").validate()
+    with pytest.raises(ValueError, match="shear_control must be"):
+        ShearInputs(pressure=3e4, E=63e9, shear_control="stress").validate()

@@ -155,6 +155,16 @@ def core_material_warnings(scene: Scene, result: dict) -> list[str]:
 def _run(scene: Scene, outdir: Path, log) -> dict:
     from beamdamp.output.summary import header_line, write_summary
 
+    calibration = None
+    if getattr(scene.core, "params", {}).get("calibration") == "dem":
+        if scene.analysis["type"] == "sweep":
+            raise ValueError(f"materials.{scene.layers['core'].material}.calibration = \"dem\" calibrates at one "
+                             "pressure: a sweep needs a material calibrated over pressures (`beamdamp material "
+                             "from-grains` with several [state] pressure values, then model = \"file\")")
+        from beamdamp.nonlinear.grains import calibrate_scene
+
+        scene = calibrate_scene(scene, log)
+        calibration = scene.core.params["calibration_record"]
     t0 = time.perf_counter()
     beam = MODELS[scene.model["kind"]].build(scene)
     t1 = time.perf_counter()
@@ -181,6 +191,8 @@ def _run(scene: Scene, outdir: Path, log) -> dict:
     # which material and model the core law came from, whatever the analysis reported
     summary["law"] = {"material": scene.layers["core"].material, "material_model": scene.core.model,
                       **summary["law"]}
+    if calibration is not None:
+        summary["law"]["calibration"] = calibration
     summary["files"] = ["summary.json"] + list(result.get("files", []))
     write_summary(outdir / "summary.json", summary)
     return summary

@@ -14,8 +14,9 @@
   confining pressure ``P`` (Pa), optional ``phi`` (volume fraction; default from the
   effective-medium scaling), ``gamma_design`` (the design shear-strain amplitude, which sets Psi = G_E/G_T through
   xi), ``calibration`` ("emt", the default: the law is ``constitutive.predict_details(...)`` of
-  the effective-medium theory with the paper's constants, work-conjugate stresses; "dem" is
-  reserved for a DEM campaign and refused for now), the density phi rho_p. The paper fitted its
+  the effective-medium theory with the paper's constants, work-conjugate stresses; "dem": the law
+  of a DEM campaign at P over the scene's strain range, ``beamdamp.nonlinear.grains``, with its
+  ``dem_*`` keys), the density phi rho_p. The paper fitted its
   constants at P/E_p ~ 1e-3..1e-2 and gamma_m ~ 1e-2..1e-1 (``PAPER_CALIBRATED``): the summary's
   ``core_material.extrapolation`` says by how many decades the scene lies outside, with a warning.
 
@@ -36,7 +37,7 @@ import math
 from pathlib import Path
 
 from beamdamp.materials import Material
-from beamdamp.scene import Key, in_range, nonnegative, one_of, positive, register_material_model
+from beamdamp.scene import Key, at_least, in_range, nonnegative, one_of, positive, register_material_model
 
 LAW_KEYS = ("G_E", "G_D", "mu_D", "P", "n_D", "G_NL")
 
@@ -51,6 +52,11 @@ def _pressure_check(value) -> str | None:
     # amplitude, while the small-amplitude modes and the fidelity choice assume G_T below mu_D P
     return None if value > 0 else ("must be > 0 (at P = 0 the Dahl element carries no stress: for a frictionless "
                                    'core use model = "elastic" with G = G_E)')
+
+
+def _gamma_range_check(value) -> str | None:
+    ok = len(value) == 2 and 0 < value[0] < value[1] < 1
+    return None if ok else "must be [min, max] with 0 < min < max < 1"
 
 
 def build_dahl(params: dict, path: str, base_dir=None) -> Material:
@@ -122,9 +128,8 @@ def build_granular(params: dict, path: str, base_dir=None) -> Material:
     from constitutive import predict_details
     from constitutive.constants import PAPER_CALIBRATED
 
-    if params.get("calibration", "emt") == "dem":
-        raise ValueError(f"{path}.calibration: 'dem' is not available yet; run `beamdamp material from-grains` "
-                         "and use model = \"file\" with the material.toml it writes")
+    # calibration = "dem": the effective-medium law stands in until the runner replaces it by the
+    # campaign's (beamdamp.nonlinear.grains.calibrate_scene); it only sizes the strain range
     try:
         pred = predict_details(params["E_p"], params["nu_p"], params["mu_p"], params["rho_p"],
                                params["P"], phi=params["phi"], gamma_m=params["gamma_design"])
@@ -190,7 +195,21 @@ register_material_model(
         "phi": Key("float", None, in_range(0.0, 1.0, lo_open=True, hi_open=True), "volume fraction (optional)"),
         "gamma_design": Key("float", check=positive, doc="design shear-strain amplitude"),
         "calibration": Key("str", "emt", one_of("emt", "dem"),
-                           "emt (effective-medium law, paper constants) | dem (reserved: use model = \"file\")"),
+                           "emt (effective-medium law, paper constants, instant) | dem (a DEM campaign at P over "
+                           "the scene's strain range, cached: minutes the first time)"),
+        "dem_n": Key("int", 250, at_least(8), "calibration = dem: grains per packing (default 250)"),
+        "dem_seeds": Key("int", 2, at_least(1), "calibration = dem: packings, their scatter is the uncertainty "
+                         "(default 2)"),
+        "dem_cycles": Key("int", 3, at_least(2), "calibration = dem: shear cycles per run (default 3)"),
+        "dem_radius": Key("float", 0.5e-3, positive, "calibration = dem: mean grain radius, m (default 0.5e-3)"),
+        "dem_polydispersity": Key("float", 0.2, in_range(0.0, 1.0, hi_open=True),
+                                  "calibration = dem: radii uniform in radius (1 +- this) (default 0.2)"),
+        "dem_gamma_range": Key("floats", None, _gamma_range_check,
+                               "calibration = dem: [min, max] core strain amplitude to calibrate over (default: "
+                               "from an effective-medium pre-pass of the analysis)"),
+        "dem_cache": Key("str", None, doc="calibration = dem: cache folder of campaigns (default $BEAMDAMP_CACHE "
+                         "or ~/.cache/beamdamp)"),
+        "dem_workers": Key("int", None, at_least(1), "calibration = dem: dask workers (default: the cores)"),
     },
     build_granular,
     "granular core, law predicted by effective-medium theory (core only)",

@@ -145,3 +145,24 @@ def test_per_point_core_modulus_is_assembled_by_the_core_forms():
     assert np.all(f(G) < f(half)) and np.all(f(half) < f(2 * G))
     with pytest.raises(ValueError, match="G_core must be a scalar or have shape"):
         model.stiffness(np.ones(3))
+
+
+@pytest.mark.parametrize("support", ["cantilever", "clamped-clamped", "free-free"])
+def test_thin_core_agrees_with_beam1d_on_every_support(support):
+    """Where the 1D kinematics hold (core 0.5 mm), the two models agree to the 1D model's own
+    accuracy (4e-4 against the exact strip when simply supported; a clamped 2D section is slightly
+    stiffer than a clamped beam cross-section: measured up to 0.22 % in f, 0.4 % in eta)."""
+    from beamdamp.analyses.modal import solve_modes as solve_1d
+    from beamdamp.beam1d import Beam1D
+
+    G = 1e6 * (1 + 0.5j)
+    model = Plane2D(length=0.3, width=0.01, layers=[AL, core(0.5e-3, G=G), AL], support=support,
+                    n_elements=60, layer_elements=(2, 2, 2))
+    two_d = solve_modes(model, 4)
+    beam = Beam1D(length=0.3, width=0.01, h_bottom=1e-3, h_core=0.5e-3, h_top=1e-3, E_bottom=70e9, E_top=70e9,
+                  rho_bottom=2700, rho_core=1000, rho_top=2700, support=support, n_elements=60)
+    one_d = solve_1d(beam, G, 4)
+    assert two_d.kind == one_d.kind == ["bending"] * 4
+    assert two_d.n_rigid == one_d.n_rigid
+    assert two_d.frequency_hz == pytest.approx(one_d.frequency_hz, rel=5e-3)
+    assert two_d.loss_factor == pytest.approx(one_d.loss_factor, rel=1e-2)

@@ -57,19 +57,24 @@ def main() -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, 2, figsize=(10, 4), sharey=True)
-    for ax, (label, which) in zip(axes, (("|f error| (%)", 0), ("|eta error| (%)", 1))):
-        for (g, nu), marker in zip(itertools.product(G_RATIOS, NUS), "os^vDx"):
-            for n, color in zip(range(N_FLEX), ("C0", "C1", "C2", "C3")):
-                y = [100 * abs(rows[h, g, nu][which][n]) for h in H_RATIOS]
-                ax.loglog(H_RATIOS, np.maximum(y, 1e-4), marker=marker, color=color, lw=0.8,
-                          label=f"mode {n + 1}" if (g, nu) == (G_RATIOS[0], NUS[0]) else None)
-        ax.axhline(2.0, color="k", ls="--", lw=0.8)
-        ax.set_xlabel("h_c / L")
-        ax.set_title(label)
-        ax.grid(True, which="both", alpha=0.3)
-    axes[0].set_ylabel("beam1d vs exact strip (%)")
-    axes[0].legend(title=f"markers: G_c/E_f {G_RATIOS}, nu_c {NUS}", fontsize=7, title_fontsize=7)
+    fig, axes = plt.subplots(2, len(G_RATIOS), figsize=(12, 6.5), sharex=True, sharey="row")
+    for col, g in enumerate(G_RATIOS):
+        for row, label in enumerate(("|f error| (%)", "|eta error| (%)")):
+            ax = axes[row, col]
+            for nu, style in zip(NUS, ("-", "--")):
+                for n, color in zip(range(N_FLEX), ("C0", "C1", "C2", "C3")):
+                    y = [max(100 * abs(rows[h, g, nu][row][n]), 1e-4) for h in H_RATIOS]
+                    ax.loglog(H_RATIOS, y, style, marker="o", ms=3, color=color,
+                              label=f"mode {n + 1}, nu_c = {nu:g}")
+            ax.axhline(2.0, color="k", ls=":", lw=0.8)
+            ax.grid(True, which="both", alpha=0.3)
+            if row == 0:
+                ax.set_title(f"G_c/E_f = {g:g}")
+            else:
+                ax.set_xlabel("h_c / L")
+            if col == 0:
+                ax.set_ylabel(f"beam1d vs exact: {label}")
+    axes[0, 0].legend(fontsize=6, ncol=2)
     fig.tight_layout()
     out = Path(__file__).resolve().parents[1] / "docs" / "figures" / "plane2d_validity_map.png"
     fig.savefig(out, dpi=120)

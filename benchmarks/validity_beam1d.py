@@ -6,7 +6,8 @@ Simply supported three-layer sandwich, aluminium faces h_f = 1 mm (E_f = 70 GPa,
 2700 kg/m^3), L = 0.2 m, viscoelastic core G_c (1 + 0.3 i), density 1000 kg/m^3. Varied: h_c/L,
 G_c/E_f, nu_c. For flexural modes n = 1..4 (the lowest root of wavenumber n pi/L of
 ``beamdamp.plane2d.exact.strip_modes``; the 1D model's n-th bending mode): the relative errors
-f_1D/f - 1 and eta_1D/eta - 1 (docs/plane2d.md, "Validity map of beam1d").
+f_1D/f - 1 and eta_1D/eta - 1 of ``beamdamp.plane2d.validity.beam1d_errors`` (docs/plane2d.md,
+"Validity map of beam1d").
 """
 
 from __future__ import annotations
@@ -17,9 +18,8 @@ from pathlib import Path
 
 import numpy as np
 
-from beamdamp.analyses.modal import solve_modes
-from beamdamp.beam1d import Beam1D
-from beamdamp.plane2d.exact import Layer, strip_modes
+from beamdamp.plane2d.exact import Layer
+from beamdamp.plane2d.validity import beam1d_errors
 
 E_F, NU_F, RHO_F, H_F, L, ETA, RHO_C = 70e9, 0.33, 2700.0, 1e-3, 0.2, 0.3, 1000.0
 H_RATIOS = (0.0025, 0.01, 0.04, 0.1)
@@ -29,18 +29,10 @@ N_FLEX = 4
 
 
 def errors(h_ratio: float, g_ratio: float, nu_c: float) -> tuple[np.ndarray, np.ndarray]:
-    h_c, G = h_ratio * L, g_ratio * E_F * (1 + 1j * ETA)
     face = Layer.from_E(H_F, E=E_F, nu=NU_F, density=RHO_F)
-    beam = Beam1D(length=L, width=0.01, h_bottom=H_F, h_core=h_c, h_top=H_F, E_bottom=E_F, E_top=E_F,
-                  rho_bottom=RHO_F, rho_core=RHO_C, rho_top=RHO_F, support="simply-supported", n_elements=100)
-    one_d = solve_modes(beam, G, N_FLEX + 3)
-    bending = [(f, e) for f, e, kind in zip(one_d.frequency_hz, one_d.loss_factor, one_d.kind) if kind == "bending"]
-    # every exact mode up to twice the 1D mode 4 (the exact flexural modes lie below or near the 1D ones)
-    exact = strip_modes([face, Layer(h_c, G, nu_c, RHO_C), face], L, "stress", f_max=2 * bending[N_FLEX - 1][0])
-    flexural = {m.n: m for m in exact if m.branch == 0 and m.n > 0}
-    df = np.array([bending[n - 1][0] / flexural[n].frequency_hz - 1 for n in range(1, N_FLEX + 1)])
-    de = np.array([bending[n - 1][1] / flexural[n].loss_factor - 1 for n in range(1, N_FLEX + 1)])
-    return df, de
+    core = Layer(h_ratio * L, g_ratio * E_F * (1 + 1j * ETA), nu_c, RHO_C)
+    err = beam1d_errors([face, core, face], L, N_FLEX)
+    return err.frequency, err.loss_factor
 
 
 def main() -> None:

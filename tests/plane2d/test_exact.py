@@ -107,17 +107,16 @@ def test_thin_core_sandwich_agrees_with_the_mead_markus_beam():
 
 def test_thick_soft_core_reproduces_the_issue_numbers():
     """Aluminium faces 1 mm, core 20 mm, G = 0.2 MPa, eta = 0.3, L = 0.2 m (core nu = 0.45,
-    rho = 1000 kg/m^3, plane stress): 1D within 0.01 % on flexural mode 1, mode 3 3 % low in f and
-    34 % in eta, mode 4 3.7 x low in eta; the strip's 4th mode is thickness shear (n = 0)."""
+    rho = 1000 kg/m^3, plane stress): 1D within 0.01 % on flexural mode 1, mode 3 3 % off in f and
+    34 % in eta, mode 4 11 % and 3.7 x in eta; the strip's 4th mode is thickness shear (n = 0)."""
+    from beamdamp.plane2d.validity import beam1d_errors
+
     G = 0.2e6 * (1 + 0.3j)
-    exact = strip_modes([AL, Layer(20e-3, G, 0.45, 1000.0), AL], 0.2, "stress", n_modes=8)
-    assert exact[3].n == 0
-    flexural = {m.n: m for m in exact if m.branch == 0 and m.n > 0}
-    one_d = beam1d_modes(20e-3, G, 1000.0, 0.2, 6)
-    bending = [(f, e) for f, e, kind in zip(one_d.frequency_hz, one_d.loss_factor, one_d.kind) if kind == "bending"]
-    df = [bending[n - 1][0] / flexural[n].frequency_hz - 1 for n in (1, 3, 4)]
-    de = [bending[n - 1][1] / flexural[n].loss_factor - 1 for n in (1, 3, 4)]
-    assert abs(df[0]) < 1e-4 and abs(de[0]) < 1e-3
-    assert df[1] == pytest.approx(0.030, abs=0.003) and de[1] == pytest.approx(-0.337, abs=0.01)
-    assert df[2] == pytest.approx(0.113, abs=0.005)
-    assert flexural[4].loss_factor / bending[3][1] == pytest.approx(3.73, abs=0.05)
+    layers = [AL, Layer(20e-3, G, 0.45, 1000.0), AL]
+    assert strip_modes(layers, 0.2, "stress", n_modes=4)[3].n == 0
+    err = beam1d_errors(layers, 0.2, n_flexural=4)
+    assert abs(err.frequency[0]) < 1e-4 and abs(err.loss_factor[0]) < 1e-3
+    assert err.frequency[2] == pytest.approx(0.030, abs=0.003)
+    assert err.loss_factor[2] == pytest.approx(-0.337, abs=0.01)
+    assert err.frequency[3] == pytest.approx(0.113, abs=0.005)
+    assert err.exact[3][1] / err.beam1d[3][1] == pytest.approx(3.73, abs=0.05)

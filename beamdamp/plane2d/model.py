@@ -55,8 +55,9 @@ from beamdamp.plane2d.exact import PLANES, Layer
 
 SUPPORTS = ("cantilever", "simply-supported", "clamped-clamped", "free-free")
 
-# Defaults from the convergence study in docs/plane2d.md (f within 0.05 %, eta within 0.2 % of the
-# exact strip on the thick benchmark sandwich, modes 1-6)
+# Defaults from the convergence study in docs/plane2d.md: f and eta within 0.07 % of the exact strip
+# on the lowest 10 modes of a thick (h_c = 20 mm) and a thin (2 mm) sandwich, L = 0.2 m; along x the
+# error is set by the elements per half-wavelength of the highest mode (10: < 0.07 %)
 DEFAULT_ELEMENTS = 100
 DEFAULT_LAYER_ELEMENTS = 2         # per face; the core gets DEFAULT_CORE_ELEMENTS
 DEFAULT_CORE_ELEMENTS = 4

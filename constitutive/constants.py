@@ -1,7 +1,7 @@
 """The paper's empirical constants, in ONE place, with their source and stress convention.
 
 Source: Faulconnier, Job, Brocail, Peyret, Dion (2025), "Elasto-frictional reduced model of a
-cyclically sheared container filled with particles", arXiv:2412.05716 (../shared/paper/).
+cyclically sheared container filled with particles", arXiv:2412.05716.
 
 Stress convention. The paper's shear stress is tau_paper = -2 (M_+x + M_-x).z / V, twice the
 work-conjugate shear stress (V tau d gamma = work; docs/design.md, DEM section). Every quantity

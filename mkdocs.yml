@@ -67,6 +67,7 @@ nav:
       - Solver and scenes: beam.md
       - Validation: validation-beam.md
       - Granular core in the beam: granular-core.md
+      - 2D section model: plane2d.md
   - DEM:
       - Calibration protocol: dem-protocol.md
       - Validation of the protocol: validation-dem.md

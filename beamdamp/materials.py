@@ -24,7 +24,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
-from beamdamp.scene import Key, in_range, nonnegative, positive, register_material_model
+from beamdamp.scene import REQUIRED, Key, in_range, nonnegative, positive, register_material_model
 
 
 @dataclass
@@ -42,7 +42,7 @@ class Material:
 def describe_law(law) -> dict:
     """The core law's class, parameters and derived moduli (summary.json ``law``, every analysis)."""
     out = {"class": type(law).__name__}
-    for k in ("G_E", "G_D", "mu_D", "P", "n_D", "G_NL", "G", "eta"):
+    for k in (*getattr(law, "PARAMETERS", ()), "G_E", "G_D", "mu_D", "P", "n_D", "G_NL", "G", "eta"):
         v = getattr(law, k, None)
         if isinstance(v, (int, float)):
             out[k] = float(v)
@@ -52,6 +52,47 @@ def describe_law(law) -> dict:
     if hasattr(law, "mu_D") and hasattr(law, "P"):
         out["threshold_pa"] = float(law.mu_D * law.P)
     return out
+
+
+def register_law_model(name: str, law: str, doc: str) -> None:
+    """Register the scene material model ``name`` whose core law is the class ``law``
+    ("module:Class", imported when a scene first uses the model).
+
+    The class declares its parameters in ``PARAMETERS`` (name -> one line with units and range)
+    as dataclass fields (kind and default from the field); it checks their ranges itself, and a
+    ValueError it raises becomes one line naming the key path. The model adds ``density``
+    (kg/m^3). Example (``beamdamp.nonlinear.materials``)::
+
+        register_law_model("iwan", "constitutive.masing:MasingLaw", "granular core, Masing/Iwan law")
+    """
+    import dataclasses
+    import importlib
+
+    def law_class():
+        module, cls = law.split(":")
+        return getattr(importlib.import_module(module), cls)
+
+    def keys() -> dict[str, Key]:
+        cls = law_class()
+        fields = {f.name: f for f in dataclasses.fields(cls)}
+        out = {}
+        for key, text in cls.PARAMETERS.items():
+            f = fields[key]
+            default = f.default if f.default is not dataclasses.MISSING else REQUIRED
+            out[key] = Key(str(f.type), default, doc=text)
+        return out | {"density": Key("float", check=nonnegative, doc="bulk density phi rho_p, kg/m^3")}
+
+    def build(params: dict, path: str, base_dir=None) -> Material:
+        cls = law_class()
+        values = {k: params[k] for k in cls.PARAMETERS}
+        try:
+            built = cls(**values)
+        except ValueError as error:
+            named = str(error).split(" ")[0] in values
+            raise ValueError(f"{path}{'.' if named else ': '}{error}") from None
+        return Material(name, built, params["density"], None, {**params, "law": describe_law(built)})
+
+    register_material_model(name, keys, build, doc)
 
 
 def build_elastic(params: dict, path: str, base_dir=None) -> Material:

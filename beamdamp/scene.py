@@ -152,9 +152,11 @@ def check_table(table: Any, keys: dict[str, Key], path: str) -> dict[str, Any]:
 @dataclass(frozen=True)
 class MaterialModel:
     """``build(params, path, base_dir) -> Material``; ``params`` already checked against ``keys``
-    (the key ``model`` excluded); ``path`` is the key path of the table (for error messages)."""
+    (the key ``model`` excluded); ``path`` is the key path of the table (for error messages).
+    ``keys`` may be a function returning them, called when a scene uses the model (a law's own
+    declaration, imported only then: ``beamdamp.materials.register_law_model``)."""
 
-    keys: dict[str, Key]
+    keys: dict[str, Key] | Callable[[], dict[str, Key]]
     build: Callable[..., Any]
     doc: str = ""
 
@@ -298,7 +300,8 @@ def build_material(table: Any, path: str, base_dir: Path | None = None):
         allowed = ", ".join(map(repr, sorted(MATERIAL_MODELS)))
         raise ValueError(f"{path}.model must be one of {allowed} (got {model!r})")
     spec = MATERIAL_MODELS[model]
-    params = check_table({k: v for k, v in table.items() if k != "model"}, spec.keys, path)
+    keys = spec.keys() if callable(spec.keys) else spec.keys
+    params = check_table({k: v for k, v in table.items() if k != "model"}, keys, path)
     return spec.build(params, path=path, base_dir=base_dir)
 
 

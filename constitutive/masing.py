@@ -61,6 +61,8 @@ from constitutive.laws import _check_param, _check_path, _check_strain
 
 __all__ = ["MasingLaw", "IwanState", "masing_hyperbolic_loss_factor"]
 
+MAX_ELEMENTS = 4096   # the default discretisation has 217; a guard against memory blow-ups
+
 
 class IwanState(NamedTuple):
     """State of a set of material points of a MasingLaw (arrays; ``slip`` has one more axis).
@@ -137,14 +139,24 @@ class MasingLaw:
     node_min: float = 1e-9
     node_max: float = 1.0
     hysteretic = True  # history-dependent: the beam treats it as a nonlinear core
+    #: its parameters as a scene declares them (``beamdamp.materials.register_law_model``: kinds
+    #: and defaults from the fields above; the ranges are checked here, in __post_init__)
+    PARAMETERS = {
+        "G_max": "small-strain shear modulus G_max, Pa (> 0)",
+        "gamma_r": "reference strain gamma_r (> 0), where G_sec = G_max / 2",
+        "a": "backbone curvature a, in (0, 1] (1: hyperbolic; < 1: modified hyperbolic)",
+        "nodes_per_decade": "Jenkins elements per decade of strain (integer >= 2, default 24)",
+        "node_min": "smallest slip strain (> 0, default 1e-9): linear below",
+        "node_max": "largest slip strain (> node_min, default 1): perfectly plastic above",
+    }
     _k: np.ndarray = field(init=False, repr=False, compare=False)
     _gy: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
         object.__setattr__(self, "G_max", _check_param("G_max (Pa, > 0)", self.G_max, positive=True))
         object.__setattr__(self, "gamma_r", _check_param("gamma_r (> 0)", self.gamma_r, positive=True))
-        a = _check_param("a (in (0, 1])", self.a, positive=True)
-        if a > 1.0:
+        a = _check_param("a", self.a)
+        if not 0.0 < a <= 1.0:
             raise ValueError(f"a must be in (0, 1] (concave backbone), got {a}")
         object.__setattr__(self, "a", a)
         if int(self.nodes_per_decade) != self.nodes_per_decade or self.nodes_per_decade < 2:
@@ -157,6 +169,9 @@ class MasingLaw:
         object.__setattr__(self, "node_min", lo)
         object.__setattr__(self, "node_max", hi)
         n = max(2, int(round(self.nodes_per_decade * math.log10(hi / lo))) + 1)
+        if n > MAX_ELEMENTS:
+            raise ValueError(f"nodes_per_decade x decades from node_min to node_max must give at most {MAX_ELEMENTS} "
+                             f"Jenkins elements, got {n} (each core point stores one slip per element)")
         gy = np.geomspace(lo, hi, n)
         F = self.backbone(gy)
         s = np.diff(np.concatenate([[0.0], F])) / np.diff(np.concatenate([[0.0], gy]))
@@ -263,27 +278,28 @@ class MasingLaw:
         e = np.asarray(state.gamma, dtype=float)[..., None] - state.slip
         return (e * e) @ (0.5 * self._k)
 
-    def complex_modulus(self, gamma_a, n_panels: int = 64, order: int = 8):
+    def complex_modulus(self, gamma_a):
         """G' + i G'' (Pa) of the first harmonic of the steady loop at amplitude gamma_a (broadcasts).
 
-        G'' = E_diss / (pi gamma_a^2) (closed form above); G' = (2/(pi gamma_a)) int_{-pi/2}^{pi/2}
-        tau_up(gamma_a sin t) sin t dt on the loading branch tau_up(g) = -tau_m + 2 F((g + gamma_a)/2)
-        (composite Gauss-Legendre, n_panels x order nodes). gamma_a = 0 gives G_T.
+        Closed form, exact for the Iwan assembly: each Jenkins element (k_j, gamma_j) is elastic
+        (k_j, 0) for gamma_a <= gamma_j and otherwise an elastic-perfectly-plastic loop (Caughey
+        1960), with r = gamma_j / gamma_a and psi = 2 arcsin(sqrt(r)) (cos psi = 1 - 2 r):
+
+            G'_j = (k_j / pi) (psi - sin(2 psi) / 2),      G''_j = 4 k_j r (1 - r) / pi,
+
+        so G'' = E_diss / (pi gamma_a^2) of ``steady_loop_energy``; gamma_a = 0 gives G_T.
+        Example: ``MasingLaw(5e8, 1e-3).complex_modulus(np.array([0.0, 1e-3]))``.
         """
         ga = _check_strain("gamma_a", gamma_a)
         if np.any(ga < 0):
             raise ValueError("gamma_a (strain amplitude) must be >= 0")
-        flat = ga.ravel()
-        xg, wg = np.polynomial.legendre.leggauss(order)
-        edges = np.linspace(-0.5 * np.pi, 0.5 * np.pi, n_panels + 1)
-        half = 0.5 * np.diff(edges)
-        theta = (0.5 * (edges[:-1] + edges[1:])[:, None] + half[:, None] * xg[None, :]).ravel()
-        weight = (half[:, None] * wg[None, :]).ravel()
-        tau_m, e = self.steady_loop_energy(flat)
-        g = flat[:, None] * np.sin(theta)[None, :]
-        up = -np.asarray(tau_m)[..., None] + 2.0 * self.backbone_discrete(0.5 * (g + flat[:, None]))
-        acc = (up * np.sin(theta)[None, :]) @ weight
         with np.errstate(divide="ignore", invalid="ignore"):
-            Gp = np.where(flat > 0, 2.0 * acc / (np.pi * np.where(flat > 0, flat, 1.0)), self.G_T)
-            Gpp = np.where(flat > 0, e / (np.pi * np.where(flat > 0, flat, 1.0) ** 2), 0.0)
-        return (Gp + 1j * Gpp).reshape(ga.shape)[()]
+            r = np.minimum(self._gy / ga[..., None], 1.0)         # 1: the element stays elastic
+        psi = 2.0 * np.arcsin(np.sqrt(r))
+        # psi - sin(2 psi)/2 = (2 psi)^3/12 - (2 psi)^5/240 + ...: the series where it cancels
+        x = 2.0 * psi
+        small = (x * x * x / 12.0) * (1.0 - x * x / 20.0 * (1.0 - x * x / 42.0 * (1.0 - x * x / 72.0)))
+        storage = np.where(x < 0.05, small, psi - 0.5 * np.sin(2.0 * psi))
+        Gp = storage @ self._k / np.pi
+        Gpp = (4.0 / np.pi) * (r * (1.0 - r)) @ self._k
+        return (Gp + 1j * Gpp)[()]

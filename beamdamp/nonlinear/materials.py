@@ -36,7 +36,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-from beamdamp.materials import Material
+from beamdamp.materials import Material, register_law_model
 from beamdamp.scene import Key, at_least, in_range, nonnegative, one_of, positive, register_material_model
 
 LAW_KEYS = ("G_E", "G_D", "mu_D", "P", "n_D", "G_NL")
@@ -214,3 +214,4 @@ register_material_model(
     build_granular,
     "granular core, law predicted by effective-medium theory (core only)",
 )
+register_law_model("iwan", "constitutive.masing:MasingLaw", "granular core, Masing/Iwan law (parallel Jenkins elements)")

@@ -1,0 +1,204 @@
+"""The Masing/Iwan material point (constitutive.masing.MasingLaw) against its closed-form Masing loop.
+
+Oracles that do not come from the law's Jenkins elements:
+- the backbone tau_b(gamma) = G_max gamma / (1 + (|gamma|/gamma_r)^a) and the Masing rules (a branch
+  from the reversal (gamma_rev, tau_rev) is tau_rev + 2 tau_b((gamma - gamma_rev)/2); a branch that
+  meets the branch of an older cycle follows it; one that meets the backbone follows it), written
+  below as a stack of reversal points (``masing_rules``);
+- the law's backbone is the piecewise-linear interpolant of tau_b through its node strains
+  (documented in the module): ``np.interp`` of the closed form there gives the exact discrete
+  backbone, and the continuous closed forms are approached at second order in the node spacing;
+- the steady loop at amplitude gamma_m: E_diss = 8 int_0^gamma_m tau_b - 4 gamma_m tau_b(gamma_m), in
+  closed form for the hyperbolic backbone (a = 1, x = gamma_m / gamma_r):
+  E_diss = 4 G_max gamma_r^2 [2 (x - ln(1 + x)) - x^2 / (1 + x)], eta = E_diss / (pi tau_m gamma_m);
+- the first harmonic of the closed-form loop by scipy quadrature (complex modulus);
+- small strains: the loop area grows like gamma_m^(2 + a), so G'' ~ gamma_m^a.
+"""
+
+import math
+
+import numpy as np
+import pytest
+from scipy.integrate import quad
+
+from constitutive.masing import MasingLaw
+
+G_MAX, GAMMA_R = 5e8, 1e-3
+
+
+def tau_b(g, a):
+    """The closed-form backbone (Pa)."""
+    g = np.asarray(g, dtype=float)
+    return G_MAX * g / (1.0 + (np.abs(g) / GAMMA_R) ** a)
+
+
+def nodes(law):
+    """The node strains the module docstring states: geomspace(node_min, node_max, n), n per decade."""
+    n = max(2, int(round(law.nodes_per_decade * math.log10(law.node_max / law.node_min))) + 1)
+    return np.geomspace(law.node_min, law.node_max, n)
+
+
+def interpolated_backbone(law):
+    """The piecewise-linear interpolant of tau_b through the nodes, flat beyond the last one."""
+    gy = nodes(law)
+    xs, ys = np.concatenate([[0.0], gy]), np.concatenate([[0.0], tau_b(gy, law.a)])
+    return lambda g: np.sign(g) * np.interp(np.abs(g), xs, ys)
+
+
+def masing_rules(path, F):
+    """Stress along a strain path from the virgin state by the extended Masing rules on backbone F."""
+    rev = []            # reversal points (gamma, tau), oldest first
+    out = np.empty(len(path))
+    g_prev, t_prev, direction = 0.0, 0.0, 0.0
+    for i, g in enumerate(path):
+        d = math.copysign(1.0, g - g_prev) if g != g_prev else 0.0
+        if d != 0.0:
+            if direction != 0.0 and d != direction:
+                rev.append((g_prev, t_prev))
+            direction = d
+            # a branch that reaches the strain of the reversal before its own start closes that loop
+            while len(rev) >= 2 and (g - rev[-2][0]) * direction >= 0.0:
+                del rev[-2:]
+            # the first branch after virgin loading rejoins the backbone at the mirrored amplitude
+            if len(rev) == 1 and g * direction >= abs(rev[0][0]):
+                rev.clear()
+        if rev:
+            g_r, t_r = rev[-1]
+            t = t_r + 2.0 * F(0.5 * (g - g_r))
+        else:
+            t = F(g)
+        out[i] = t
+        g_prev, t_prev = g, t
+    return out
+
+
+def law_path(law, path):
+    """Stress along the path from the Python material point, one update per sample."""
+    state = law.initial_state(())
+    out = []
+    for g in path:
+        tau, _, state = law.update(state, np.array(g))
+        out.append(float(tau))
+    return np.array(out), state
+
+
+def nested_path():
+    """Virgin loading, a cycle, an inner cycle inside it, its closure, a larger excursion, reversals."""
+    turns = [0.0, 2e-3, -1e-3, 1e-3, 2e-4, 1.5e-3, -2.5e-3, -5e-4, -1.8e-3, 3e-3, 6e-5, 4e-5, 2.9e-3, -3e-3]
+    return np.concatenate([np.linspace(a, b, 41)[1:] for a, b in zip(turns[:-1], turns[1:])])
+
+
+@pytest.mark.parametrize("a", [1.0, 0.7])
+def test_law_follows_the_masing_rules_on_its_backbone(a):
+    # exact: the Iwan assembly obeys the Masing rules for every path, on the interpolated backbone
+    law = MasingLaw(G_MAX, GAMMA_R, a)
+    path = nested_path()
+    tau, _ = law_path(law, path)
+    expected = masing_rules(path, interpolated_backbone(law))
+    np.testing.assert_allclose(tau, expected, rtol=0, atol=1e-10 * np.abs(expected).max())
+    assert law.stress_history(path) == pytest.approx(expected, rel=0, abs=1e-10 * np.abs(expected).max())
+
+
+def test_branches_converge_to_the_continuous_closed_form_at_second_order():
+    # tau_rev + 2 tau_b((gamma - gamma_rev)/2) of the continuous backbone: the error of the
+    # piecewise-linear backbone falls like (node spacing)^2
+    path = nested_path()
+    exact = masing_rules(path, lambda g: float(tau_b(g, 0.8)))
+    errors = []
+    for npd in (12, 24, 48, 96):
+        tau, _ = law_path(MasingLaw(G_MAX, GAMMA_R, 0.8, nodes_per_decade=npd), path)
+        errors.append(np.abs(tau - exact).max() / np.abs(exact).max())
+    # the largest error moves with the nodes' alignment to the path: fit the order over four spacings
+    order = -np.polyfit(np.log([12, 24, 48, 96]), np.log(errors), 1)[0]
+    assert 1.9 < order < 2.2, (errors, order)
+    assert errors[1] < 2e-3   # the default discretisation, 24 per decade
+
+
+def hyperbolic_loop_energy(gm):
+    x = gm / GAMMA_R
+    return 4.0 * G_MAX * GAMMA_R**2 * (2.0 * (x - math.log1p(x)) - x * x / (1.0 + x))
+
+
+@pytest.mark.parametrize("gm", [3e-5, 1e-3, 2e-2])
+def test_steady_loop_energy_and_loss_factor_against_the_hyperbolic_closed_form(gm):
+    # the dissipation the material point accumulates over a steady cycle (third of three) against
+    # the closed-form Masing loop of the continuous hyperbolic backbone, second order in the spacing
+    path = gm * np.sin(np.linspace(0.0, 6.0 * np.pi, 6 * 64 + 1))
+    E, tau_m = hyperbolic_loop_energy(gm), float(tau_b(gm, 1.0))
+    errors = []
+    for npd in (24, 48):
+        law = MasingLaw(G_MAX, GAMMA_R, 1.0, nodes_per_decade=npd)
+        state, D = law.initial_state(()), []
+        for g in path:
+            _, _, state = law.update(state, np.array(g))
+            D.append(float(state.dissipated))
+        cycle = D[-1] - D[-129]
+        errors.append(abs(cycle / E - 1.0))
+        eta = cycle / (math.pi * tau_m * gm)
+        assert eta == pytest.approx(E / (math.pi * tau_m * gm), rel=4e-3)
+    assert errors[1] < errors[0] / 3.0
+
+
+def test_secant_modulus_and_loss_factor_curves_against_the_closed_forms():
+    law = MasingLaw(G_MAX, GAMMA_R, 0.8, nodes_per_decade=96)
+    for gm in (1e-6, 1e-4, 1e-3, 1e-2, 1e-1):
+        F = lambda g: float(tau_b(g, 0.8))
+        tau_m = F(gm)
+        E = 8.0 * quad(F, 0.0, gm, epsabs=0.0, epsrel=1e-12, limit=200)[0] - 4.0 * gm * tau_m
+        assert law.secant_modulus(gm) == pytest.approx(G_MAX / (1.0 + (gm / GAMMA_R) ** 0.8), rel=2e-4)
+        assert law.loss_factor(gm) == pytest.approx(E / (math.pi * tau_m * gm), rel=2e-3)
+
+
+def first_harmonic(F, ga, kinks):
+    """G' + i G'' of the steady Masing loop on backbone F at amplitude ga, by quadrature of
+    (1/(pi ga)) int tau(theta) (sin, cos) over the loading half (the other half is its mirror),
+    piece by piece between the angles where the branch passes a kink of F (strains ``kinks``)."""
+    tau_m = F(ga)
+    up = lambda th: -tau_m + 2.0 * F(0.5 * (ga * math.sin(th) + ga))
+    s = 2.0 * np.asarray(kinks) / ga - 1.0          # sin(theta) at the kinks of the branch
+    edges = np.concatenate([[-0.5 * math.pi], np.arcsin(s[(s > -1.0) & (s < 1.0)]), [0.5 * math.pi]])
+    Gp = Gpp = 0.0
+    for lo, hi in zip(edges[:-1], edges[1:]):
+        Gp += quad(lambda t: up(t) * math.sin(t), lo, hi, epsabs=0.0, epsrel=1e-13)[0]
+        Gpp += quad(lambda t: up(t) * math.cos(t), lo, hi, epsabs=0.0, epsrel=1e-13)[0]
+    return 2.0 * (Gp + 1j * Gpp) / (math.pi * ga)
+
+
+@pytest.mark.parametrize("ga", [1e-7, 2e-5, 1e-3, 3e-2])
+def test_complex_modulus_is_the_first_harmonic_of_the_masing_loop(ga):
+    law = MasingLaw(G_MAX, GAMMA_R, 0.8)
+    F = interpolated_backbone(law)
+    G = law.complex_modulus(ga)
+    ref = first_harmonic(lambda g: float(F(g)), ga, nodes(law))
+    assert G.real == pytest.approx(ref.real, rel=1e-10)
+    assert G.imag == pytest.approx(ref.imag, rel=1e-8, abs=1e-12 * abs(ref))
+    # and G'' is the loop's energy: E_diss / (pi ga^2)
+    assert G.imag == pytest.approx(law.steady_loop_energy(ga)[1] / (math.pi * ga * ga), rel=1e-12)
+
+
+def test_small_strain_loss_grows_like_gamma_to_the_a():
+    # MKZ backbone at gamma << gamma_r: tau_b ~ G_max gamma (1 - (gamma/gamma_r)^a), loop area
+    # ~ gamma^(2+a), so G''/G' ~ gamma^a (the Dahl law gives exponent 1 whatever its parameters)
+    for a in (1.0, 0.6):
+        law = MasingLaw(G_MAX, GAMMA_R, a, nodes_per_decade=96)
+        g = np.array([1e-7, 2e-7])
+        G = law.complex_modulus(g)
+        slope = math.log2((G.imag / G.real)[1] / (G.imag / G.real)[0])
+        assert slope == pytest.approx(a, abs=0.02)
+        x = g[0] / GAMMA_R
+        # leading term: E_diss = 4 G_max gamma^2 x^a a / (2 + a), eta = 4 a x^a / (pi (2 + a)) (x -> 0;
+        # 4 x / (3 pi) at a = 1, Darendeli's limit); the next term is O(x^a) relative
+        assert law.loss_factor(g[0]) == pytest.approx(4 * a * x**a / (math.pi * (2 + a)), rel=3 * x**a + 2e-3)
+
+
+def test_parameter_errors_name_the_parameter_and_range():
+    for kwargs, text in [({"a": 1.5}, "a must be in (0, 1]"), ({"a": 0.0}, "a must be in (0, 1]"),
+                         ({"gamma_r": -1e-3}, "gamma_r (> 0) must be > 0"),
+                         ({"G_max": 0.0}, "G_max (Pa, > 0) must be > 0"),
+                         ({"nodes_per_decade": 1}, "nodes_per_decade must be an integer >= 2"),
+                         ({"node_min": 1e-2, "node_max": 1e-3}, "node_max must be > node_min"),
+                         ({"nodes_per_decade": 1000}, "at most 4096 Jenkins elements")]:
+        params = {"G_max": G_MAX, "gamma_r": GAMMA_R} | kwargs
+        with pytest.raises(ValueError) as info:
+            MasingLaw(**params)
+        assert text in str(info.value) and "\n" not in str(info.value)

@@ -59,7 +59,7 @@ import numpy as np
 
 from constitutive.laws import _check_param, _check_path, _check_strain
 
-__all__ = ["MasingLaw", "IwanState", "masing_hyperbolic_loss_factor"]
+__all__ = ["MasingLaw", "IwanState", "IwanParams", "iwan_point", "masing_hyperbolic_loss_factor"]
 
 MAX_ELEMENTS = 4096   # the default discretisation has 217; a guard against memory blow-ups
 
@@ -97,24 +97,81 @@ def masing_hyperbolic_loss_factor(x):
     return (4.0 / np.pi * np.where(small, series, closed))[()]
 
 
+class IwanParams(NamedTuple):
+    """Parameter record of the Iwan point kernel: spring stiffnesses k_j (Pa) and slip strains
+    gamma_j (-) of the Jenkins elements, float arrays of one length."""
+
+    k: np.ndarray
+    gy: np.ndarray
+
+
+_ROUNDOFF = 8.0 * np.finfo(float).eps
+
+
+@numba.njit(cache=True, inline="always")
+def iwan_point(p, q, g0, g1, z0, z1):
+    """Point kernel of MasingLaw: point q from strain g0 to g1 in one monotone increment.
+
+    z0[q, j] (read) and z1[q, j] (written) are the slider positions p_j; each element follows
+    p_j <- clip(p_j, g1 - gamma_j, g1 + gamma_j) (exact for a monotone increment). Returns
+    (tau1, tangent1, psi1, D) with e_j = g1 - p_j:
+
+        tau1 = sum_j k_j e_j,     psi1 = sum_j k_j e_j^2 / 2,     D = sum_j k_j gamma_j |Delta p_j|,
+
+    tangent1 the sum of k_j over the elements that do not slip in the direction of the increment
+    (the mean of both directions for g1 == g0). Units: Pa, Pa, J/m^3, J/m^3.
+    Example: ``k = law.kernel(); k.point(k.params, 0, 0.0, 1e-4, z0, z1)`` (z: (points, n_elements)).
+    """
+    k, gy = p.k, p.gy
+    tau, psi, d, up, down = 0.0, 0.0, 0.0, 0.0, 0.0
+    for j in range(k.size):
+        p0 = z0[q, j]
+        lim = gy[j]
+        e = g1 - p0
+        if e > lim:                     # slips forward: stiff only backwards
+            z1[q, j] = g1 - lim
+            d += k[j] * lim * (e - lim)
+            e = lim
+            down += k[j]
+        elif e < -lim:                  # slips backwards: stiff only forwards
+            z1[q, j] = g1 + lim
+            d += k[j] * lim * (-lim - e)
+            e = -lim
+            up += k[j]
+        else:
+            z1[q, j] = p0
+            # an element at its limit adds no stiffness towards it; e carries the round-off of g1
+            tol = 1e-12 * lim + _ROUNDOFF * (abs(g1) + abs(p0))
+            if e < lim - tol:
+                up += k[j]
+            if e > -lim + tol:
+                down += k[j]
+        tau += k[j] * e
+        psi += 0.5 * k[j] * e * e
+    if g1 > g0:
+        tangent = up
+    elif g1 < g0:
+        tangent = down
+    else:
+        tangent = 0.5 * (up + down)
+    return tau, tangent, psi, d
+
+
 @numba.njit(cache=True)
-def _iwan_path(g, k, gy, tau):
-    """tau along the strain path g from the virgin state (all sliders at 0)."""
-    n = k.size
-    p = np.zeros(n)
+def _iwan_points(p, g0, g1, z0, z1, tau, tangent, psi, d):
+    """iwan_point at every point q (flat arrays; z: (points, n_elements))."""
+    for q in range(g1.size):
+        tau[q], tangent[q], psi[q], d[q] = iwan_point(p, q, g0[q], g1[q], z0, z1)
+
+
+@numba.njit(cache=True)
+def _iwan_path(p, g, tau):
+    """tau along the strain path g of one point from the virgin state (all sliders at 0)."""
+    z = np.zeros((1, p.k.size))
+    g0 = 0.0
     for i in range(g.size):
-        gi = g[i]
-        s = 0.0
-        for j in range(n):
-            e = gi - p[j]
-            if e > gy[j]:
-                p[j] = gi - gy[j]
-                e = gy[j]
-            elif e < -gy[j]:
-                p[j] = gi + gy[j]
-                e = -gy[j]
-            s += k[j] * e
-        tau[i] = s
+        tau[i] = iwan_point(p, 0, g0, g[i], z, z)[0]
+        g0 = g[i]
 
 
 @dataclass(frozen=True)
@@ -151,6 +208,7 @@ class MasingLaw:
     }
     _k: np.ndarray = field(init=False, repr=False, compare=False)
     _gy: np.ndarray = field(init=False, repr=False, compare=False)
+    _params: IwanParams = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
         object.__setattr__(self, "G_max", _check_param("G_max (Pa, > 0)", self.G_max, positive=True))
@@ -180,6 +238,7 @@ class MasingLaw:
             raise ValueError("a: the backbone is not concave on the nodes; a must be in (0, 1]")
         object.__setattr__(self, "_k", np.clip(k, 0.0, None))
         object.__setattr__(self, "_gy", gy)
+        object.__setattr__(self, "_params", IwanParams(self._k, gy))
 
     # ------------------------------------------------------------------ backbone and steady loop
     @property
@@ -248,35 +307,32 @@ class MasingLaw:
                 raise ValueError(f"gamma_new: shape {g1.shape} does not match the state shape {np.shape(state.gamma)}")
         else:
             g1 = np.asarray(gamma_new, dtype=float)
-        k, gy = self._k, self._gy
-        p0 = state.slip
-        p1 = np.clip(p0, g1[..., None] - gy, g1[..., None] + gy)
-        e = g1[..., None] - p1
-        tau = e @ k
-        d = np.abs(p1 - p0) @ (k * gy)
-        s = np.sign(g1 - np.asarray(state.gamma, dtype=float))[..., None]
-        # an element at its limit in the direction of travel adds no stiffness; e = gamma - p
-        # carries the round-off of gamma, so "at the limit" allows a few ulps of |gamma|
-        tol = 1e-12 * gy + 8.0 * np.finfo(float).eps * (np.abs(g1)[..., None] + np.abs(p1))
-        at_hi = (p1 > p0) | (e >= gy - tol)
-        at_lo = (p1 < p0) | (e <= -gy + tol)
-        up = (~at_hi) @ k
-        down = (~at_lo) @ k
-        tangent = np.where(s[..., 0] > 0, up, np.where(s[..., 0] < 0, down, 0.5 * (up + down)))
-        new = IwanState(g1.copy(), tau, np.asarray(state.dissipated, dtype=float) + d, p1)
-        return tau, tangent, new
+        tau, tangent, psi, d, z1 = self._points(state, g1)
+        shape = g1.shape
+        new = IwanState(g1.copy(), tau.reshape(shape), np.asarray(state.dissipated, dtype=float) + d.reshape(shape),
+                        z1.reshape(shape + (self.n_elements,)))
+        return tau.reshape(shape), tangent.reshape(shape), new
+
+    def _points(self, state: IwanState, g1):
+        """(tau, tangent, psi, D, z1) of ``iwan_point`` at every point (flat), from ``state`` to g1."""
+        g0 = np.ascontiguousarray(state.gamma, dtype=float).ravel()
+        g1 = np.ascontiguousarray(g1, dtype=float).ravel()
+        z0 = np.ascontiguousarray(state.slip, dtype=float).reshape(g1.size, self.n_elements)
+        z1 = np.empty_like(z0)
+        tau, tangent, psi, d = (np.empty(g1.size) for _ in range(4))
+        _iwan_points(self._params, g0, g1, z0, z1, tau, tangent, psi, d)
+        return tau, tangent, psi, d, z1
 
     def stress_history(self, gamma) -> np.ndarray:
         """Stress (Pa) along the sampled 1D strain path ``gamma`` from the virgin state (Numba walk)."""
         g = np.ascontiguousarray(_check_path(gamma))
         tau = np.empty(g.size)
-        _iwan_path(g, self._k, self._gy, tau)
+        _iwan_path(self._params, g, tau)
         return tau
 
     def free_energy(self, state: IwanState) -> np.ndarray:
-        """psi = sum_j k_j (gamma - p_j)^2 / 2 (J/m^3)."""
-        e = np.asarray(state.gamma, dtype=float)[..., None] - state.slip
-        return (e * e) @ (0.5 * self._k)
+        """psi = sum_j k_j (gamma - p_j)^2 / 2 (J/m^3), from the point kernel."""
+        return self._points(state, state.gamma)[2].reshape(np.shape(state.gamma))
 
     def complex_modulus(self, gamma_a):
         """G' + i G'' (Pa) of the first harmonic of the steady loop at amplitude gamma_a (broadcasts).

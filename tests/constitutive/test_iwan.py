@@ -202,3 +202,39 @@ def test_parameter_errors_name_the_parameter_and_range():
         with pytest.raises(ValueError) as info:
             MasingLaw(**params)
         assert text in str(info.value) and "\n" not in str(info.value)
+
+
+def numpy_update(law, state, g1):
+    """The Jenkins assembly's increment written with numpy (a reference for the compiled point
+    kernel, which the law's update calls): sliders clipped to [g1 - gamma_j, g1 + gamma_j]."""
+    k, gy = law._k, nodes(law)
+    p0 = state.slip
+    p1 = np.clip(p0, g1[..., None] - gy, g1[..., None] + gy)
+    e = g1[..., None] - p1
+    tau = e @ k
+    d = np.abs(p1 - p0) @ (k * gy)
+    psi = (e * e) @ (0.5 * k)
+    s = np.sign(g1 - state.gamma)
+    tol = 1e-12 * gy + 8.0 * np.finfo(float).eps * (np.abs(g1)[..., None] + np.abs(p1))
+    up = (~((p1 > p0) | (e >= gy - tol))) @ k
+    down = (~((p1 < p0) | (e <= -gy + tol))) @ k
+    tangent = np.where(s > 0, up, np.where(s < 0, down, 0.5 * (up + down)))
+    return tau, tangent, psi, d, p1
+
+
+def test_point_kernel_matches_the_numpy_jenkins_update():
+    # random increments, including zero ones and reversals, at 50 points for 60 steps
+    law = MasingLaw(G_MAX, GAMMA_R, 0.8)
+    rng = np.random.default_rng(3)
+    state = law.initial_state(50)
+    for step in range(60):
+        g1 = state.gamma + rng.normal(scale=1e-3, size=50) * (rng.random(50) > 0.2)
+        tau, tangent, new = law.update(state, g1)
+        ref = numpy_update(law, state, g1)
+        scale = G_MAX * np.maximum(np.abs(g1), 1e-3)
+        np.testing.assert_allclose(tau, ref[0], rtol=0, atol=1e-13 * scale.max())
+        np.testing.assert_allclose(tangent, ref[1], rtol=1e-13)        # the same elements counted
+        np.testing.assert_allclose(law.free_energy(new), ref[2], rtol=1e-12, atol=1e-18 * G_MAX)
+        np.testing.assert_allclose(new.dissipated - state.dissipated, ref[3], rtol=1e-11, atol=1e-13 * ref[3].max())
+        np.testing.assert_allclose(new.slip, ref[4], rtol=0, atol=1e-18)
+        state = new

@@ -39,9 +39,11 @@ def nodes(law):
 
 
 def interpolated_backbone(law):
-    """The piecewise-linear interpolant of tau_b through the nodes, flat beyond the last one."""
+    """The piecewise-linear interpolant of the law's closed-form backbone
+    G_max gamma / (1 + (|gamma|/gamma_r)^a) through its nodes, flat beyond the last one."""
     gy = nodes(law)
-    xs, ys = np.concatenate([[0.0], gy]), np.concatenate([[0.0], tau_b(gy, law.a)])
+    xs = np.concatenate([[0.0], gy])
+    ys = np.concatenate([[0.0], law.G_max * gy / (1.0 + (gy / law.gamma_r) ** law.a)])
     return lambda g: np.sign(g) * np.interp(np.abs(g), xs, ys)
 
 

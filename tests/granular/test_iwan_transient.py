@@ -1,0 +1,77 @@
+"""Transient runs of a beam with a Masing/Iwan core (constitutive.masing.MasingLaw) against the law's
+closed-form Masing loop: the recorded (gamma, tau) of a core point follow the Masing rules on the
+interpolated backbone (tests/constitutive/test_iwan.py), the energy balance closes, and over a
+steady forced cycle the beam dissipates sum_q w_q E_diss(range_q / 2), the closed-form loop energy
+of each point's strain range (a Masing loop's area depends only on its two reversal points)."""
+
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from beamdamp.beam1d import Beam1D
+from beamdamp.nonlinear.core import CoreBeam
+from beamdamp.nonlinear.transient import linear_shape, simulate
+from constitutive.masing import MasingLaw
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "constitutive"))
+from test_iwan import interpolated_backbone, masing_rules, nodes  # noqa: E402  (the closed-form oracles)
+
+LAW = MasingLaw(G_max=57e6, gamma_r=1e-4, a=0.9)
+
+
+def beam(n_elements=8):
+    return Beam1D(length=0.3, width=0.03, h_bottom=1e-3, h_core=10e-3, h_top=1e-3, E_bottom=70e9, E_top=70e9,
+                  rho_bottom=2700.0, rho_core=1490.0, rho_top=2700.0, support="cantilever", n_elements=n_elements)
+
+
+def loop_energy(law, half_range):
+    """E_diss = 8 int_0^A F - 4 A F(A) of the interpolated backbone F (trapezoid on its nodes: exact)."""
+    F = interpolated_backbone(law)
+    gy = nodes(law)
+    x = np.concatenate([[0.0], gy[gy < half_range], [half_range]])
+    return 8.0 * np.trapezoid(F(x), x) - 4.0 * half_range * F(half_range)
+
+
+def test_free_decay_follows_the_masing_rules_and_balances_energy():
+    b = beam()
+    core = CoreBeam(b, LAW)
+    shape, f = linear_shape(b, LAW, 1)
+    q = int(np.argmax(np.abs(core._B @ shape)))          # the most strained core point
+    spp, periods = 60, 6
+    res = simulate(core, shape * 2e-3, np.zeros(b.n), None, 1.0 / (f * spp), periods * spp, theta=0.005, point=q)
+    g, tau = res["gamma_point"], res["tau_point"]
+    assert np.abs(g).max() > 3 * LAW.gamma_r                # well into the nonlinear range
+    expected = masing_rules(g, interpolated_backbone(LAW))
+    np.testing.assert_allclose(tau, expected, rtol=0, atol=1e-9 * np.abs(expected).max())
+    e = res["newmark"].energy()
+    assert abs(e.balance_error) < 1e-8
+    assert res["dissipated"][-1] > 0.5 * res["work_in"][-1]  # most of the initial energy is gone
+    # the vibration decays (about a residual strain: the core keeps slip where it yielded)
+    assert np.ptp(g[-spp:]) < 0.2 * np.ptp(g[:spp])
+
+
+def test_steady_forced_cycle_dissipates_the_closed_form_loop_energy():
+    b = beam()
+    core = CoreBeam(b, LAW)
+    _, f1 = linear_shape(b, LAW, 1)
+    f = 0.3 * f1                                         # well below the (softened) resonance
+    spp, periods, T_ramp = 60, 14, 4.0 / f
+    load = b.point_force(b.length) * 2.0                  # N at the tip
+
+    def force(t):
+        ramp = 0.5 * (1.0 - math.cos(math.pi * t / T_ramp)) if t < T_ramp else 1.0
+        return load * ramp * math.sin(2 * math.pi * f * t)
+
+    res = simulate(core, np.zeros(b.n), np.zeros(b.n), force, 1.0 / (f * spp), periods * spp, theta=0.005,
+                   probes=core._B)                        # records gamma at every core point
+    last = res["w"][-spp - 1:]
+    ranges = np.ptp(last, axis=0)
+    assert ranges.max() > 20 * LAW.gamma_r                # deep in the nonlinear range
+    expected = float(core.w.ravel() @ np.array([loop_energy(LAW, 0.5 * r) for r in ranges]))
+    dissipated = res["dissipated"][-1] - res["dissipated"][-spp - 1]
+    # measured 1.6e-6 after 14 periods (the free part still decays: 5.6e-5 after 10)
+    assert dissipated == pytest.approx(expected, rel=1e-5)
+    assert abs(res["newmark"].energy().balance_error) < 1e-8

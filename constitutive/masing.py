@@ -124,16 +124,18 @@ def iwan_point(p, q, g0, g1, z0, z1):
     """
     k, gy = p.k, p.gy
     tau, psi, d, up, down = 0.0, 0.0, 0.0, 0.0, 0.0
+    forward, backward = g1 > g0, g1 < g0
     for j in range(k.size):
         p0 = z0[q, j]
         lim = gy[j]
         e = g1 - p0
-        if e > lim:                     # slips forward: stiff only backwards
+        # a slider moves only with the increment (a committed e beyond its limit by round-off does not slip)
+        if e > lim and forward:         # slips forward: stiff only backwards
             z1[q, j] = g1 - lim
             d += k[j] * lim * (e - lim)
             e = lim
             down += k[j]
-        elif e < -lim:                  # slips backwards: stiff only forwards
+        elif e < -lim and backward:     # slips backwards: stiff only forwards
             z1[q, j] = g1 + lim
             d += k[j] * lim * (-lim - e)
             e = -lim
@@ -148,9 +150,9 @@ def iwan_point(p, q, g0, g1, z0, z1):
                 down += k[j]
         tau += k[j] * e
         psi += 0.5 * k[j] * e * e
-    if g1 > g0:
+    if forward:
         tangent = up
-    elif g1 < g0:
+    elif backward:
         tangent = down
     else:
         tangent = 0.5 * (up + down)
@@ -322,6 +324,31 @@ class MasingLaw:
         tau, tangent, psi, d = (np.empty(g1.size) for _ in range(4))
         _iwan_points(self._params, g0, g1, z0, z1, tau, tangent, psi, d)
         return tau, tangent, psi, d, z1
+
+    def stress(self, state: IwanState) -> np.ndarray:
+        """Stress tau = sum_j k_j (gamma - p_j) (Pa) of a committed state, from the point kernel."""
+        return self._points(state, state.gamma)[0].reshape(np.shape(state.gamma))
+
+    def kernel(self):
+        """The compiled point kernel ``iwan_point`` with this law's ``IwanParams``, as the steppers
+        take it (``constitutive.laws.PointKernel``; internal variables: the n_elements sliders).
+        Example: ``k = MasingLaw(5e8, 1e-3).kernel(); k.n_internal`` -> 217."""
+        from constitutive.laws import PointKernel
+
+        return PointKernel("iwan", iwan_point, self._params, self.n_elements)
+
+    def internal_variables(self, state: IwanState) -> tuple:
+        """(gamma, z, dissipated) of a state as flat float arrays, z = slider positions (points, n_elements)."""
+        g = np.ascontiguousarray(state.gamma, dtype=float).ravel()
+        return (g, np.ascontiguousarray(state.slip, dtype=float).reshape(g.size, self.n_elements),
+                np.ascontiguousarray(state.dissipated, dtype=float).ravel())
+
+    def state_from(self, gamma, z, dissipated, shape) -> IwanState:
+        """The IwanState of flat arrays (the inverse of ``internal_variables``); tau_D is its stress."""
+        shape = tuple(shape)
+        state = IwanState(np.reshape(gamma, shape), np.zeros(shape), np.reshape(dissipated, shape),
+                          np.reshape(z, shape + (self.n_elements,)))
+        return state._replace(tau_D=self.stress(state))
 
     def stress_history(self, gamma) -> np.ndarray:
         """Stress (Pa) along the sampled 1D strain path ``gamma`` from the virgin state (Numba walk)."""

@@ -240,3 +240,28 @@ def test_point_kernel_matches_the_numpy_jenkins_update():
         np.testing.assert_allclose(new.dissipated - state.dissipated, ref[3], rtol=1e-11, atol=1e-13 * ref[3].max())
         np.testing.assert_allclose(new.slip, ref[4], rtol=0, atol=1e-18)
         state = new
+
+
+def test_point_kernel_contract():
+    # what the steppers rely on (docs/design.md, "Law point kernels"): z0 read only, z1 written;
+    # at g1 == g0 the committed stress and free energy and D = 0; the state converts both ways
+    from constitutive.masing import IwanParams, iwan_point
+
+    law = MasingLaw(G_MAX, GAMMA_R, 0.8)
+    p = IwanParams(law._k, nodes(law))
+    state = law.initial_state(2)
+    _, _, state = law.update(state, np.array([2e-3, -4e-4]))
+    _, _, state = law.update(state, np.array([1e-3, 5e-4]))
+    g, z0, diss = law.internal_variables(state)
+    assert z0.shape == (2, law.n_elements)
+    z_before, z1 = z0.copy(), np.empty_like(z0)
+    tau, tangent, psi, D = iwan_point(p, 1, g[1], g[1], z0, z1)
+    assert D == 0.0 and np.array_equal(z1[1], z0[1]) and np.array_equal(z0, z_before)
+    assert tau == pytest.approx(float(law.stress(state)[1]), rel=1e-14)
+    assert psi == pytest.approx(float(law.free_energy(state)[1]), rel=1e-14)
+    t2, _, psi2, D2 = iwan_point(p, 1, g[1], 3e-3, z0, z1)
+    assert np.array_equal(z0, z_before) and D2 > 0
+    assert t2 == pytest.approx(float(masing_rules([2e-3, 1e-3, 3e-3], interpolated_backbone(law))[-1]), rel=1e-12)
+    back = law.state_from(g, z0, diss, (2,))
+    for a, b in zip(back, state):
+        np.testing.assert_allclose(a, b, rtol=1e-14, atol=0)

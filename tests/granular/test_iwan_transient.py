@@ -75,3 +75,24 @@ def test_steady_forced_cycle_dissipates_the_closed_form_loop_energy():
     # measured 1.6e-6 after 14 periods (the free part still decays: 5.6e-5 after 10)
     assert dissipated == pytest.approx(expected, rel=1e-5)
     assert abs(res["newmark"].energy().balance_error) < 1e-8
+
+
+def test_transient_scene_with_an_iwan_core():
+    import beamdamp
+
+    scene = {
+        "format": 1, "name": "iwan-decay",
+        "beam": {"length": 0.3, "width": 0.03, "support": "cantilever"},
+        "layers": {"bottom": {"thickness": 1e-3, "material": "al"}, "core": {"thickness": 1e-2, "material": "core"},
+                   "top": {"thickness": 1e-3, "material": "al"}},
+        "materials": {"al": {"model": "elastic", "E": 70e9, "nu": 0.33, "density": 2700},
+                      "core": {"model": "iwan", "G_max": 57e6, "gamma_r": 1e-4, "a": 0.9, "density": 1490.0}},
+        "model": {"elements": 6},
+        "output": {"vtk": False, "plots": False},
+        "analysis": {"type": "transient", "duration": 0.05, "steps_per_period": 50, "progress": False,
+                     "excitation": {"kind": "initial-deflection", "mode": 1, "amplitude": 1e-3}},
+    }
+    s = beamdamp.run(scene)
+    assert s["law"]["class"] == "MasingLaw" and s["law"]["gamma_r"] == 1e-4
+    e = s["energy"]
+    assert abs(e["balance_error"]) < 1e-8 and e["dissipated"] > 0.5 * e["work_in"]

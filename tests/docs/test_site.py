@@ -5,6 +5,7 @@ gallery page per example. Its generators (docs/_hooks/site.py) are checked on th
 
 from __future__ import annotations
 
+import ast
 import importlib.util
 import os
 import subprocess
@@ -26,6 +27,15 @@ def _site_module():
 site = _site_module()
 
 
+def _documented_members(module: str) -> list[str]:
+    """Public functions and classes defined in ``module`` with a docstring (what the page must show)."""
+    path = ROOT / module.replace(".", "/")
+    path = path / "__init__.py" if path.is_dir() else path.with_suffix(".py")
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    return [node.name for node in tree.body
+            if isinstance(node, (ast.FunctionDef, ast.ClassDef)) and not node.name.startswith("_") and ast.get_docstring(node)]
+
+
 @pytest.fixture(scope="module")
 def built(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("site")
@@ -41,7 +51,9 @@ def test_strict_build_has_every_module_and_example(built):
     for name in site.public_modules():
         page = built / "reference" / name.replace(".", "/") / "index.html"
         assert page.is_file(), f"no API page for {name}"
-        assert f'id="{name}' in page.read_text(encoding="utf-8") or name.rpartition(".")[2] in page.read_text(encoding="utf-8")
+        html = page.read_text(encoding="utf-8")
+        for member in [name, *(f"{name}.{m}" for m in _documented_members(name))]:
+            assert f'id="{member}"' in html, f"{member} is not rendered on its API page"
     examples = sorted((ROOT / "examples").glob("*.py")) + sorted((ROOT / "examples").glob("*.toml"))
     assert len(examples) >= 10
     index = (built / "gallery" / "index.html").read_text(encoding="utf-8")

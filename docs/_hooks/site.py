@@ -50,6 +50,10 @@ FIGURES: dict[str, list[tuple[str, str]]] = {
         ("figures/gallery/granular_pressure_sweep/sweep.png",
          "beamdamp simulate examples/granular_pressure_sweep.toml -o OUT  # OUT/sweep.png"),
     ],
+    "iwan_cantilever.toml": [
+        ("figures/gallery/iwan_cantilever/amplitude_curves.png",
+         "beamdamp simulate examples/iwan_cantilever.toml -o OUT  # OUT/amplitude_curves.png"),
+    ],
     "ss_benchmark.toml": [
         ("figures/beam_ss_modes.png", "beamdamp simulate examples/ss_benchmark.toml -o OUT  # OUT/modes.png"),
     ],

@@ -5,7 +5,10 @@
   and linear laws, the whole Newton loop of an energy-consistent step compiled (``kernels``);
 - ``equivalent_linear``: amplitude-dependent complex modes (backbone and damping curves);
 - ``transient``: the ``transient`` analysis (free decay, forced, sweep, impulse; checkpoints);
-- ``analyses``: amplitude-dependent ``modal``, nonlinear ``frf``, ``sweep`` over a scene parameter;
+- ``recorders``: what a transient run writes as it goes, as observers of ``transient.simulate``
+  (CSV rows, VTK frames, checkpoints, progress);
+- ``analyses``: ``modal`` and ``frf`` of a hysteretic core (called by beamdamp.analyses), ``sweep`` over a
+  scene parameter;
 - ``fidelity``: the choice of model (``[model] fidelity``) and its measured expected error
   (``trade.json``, written by benchmarks/bench_granular.py);
 - ``materials``: the ``dahl``, ``file`` and ``granular`` core materials of scenes;

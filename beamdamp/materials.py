@@ -40,18 +40,9 @@ class Material:
 
 
 def describe_law(law) -> dict:
-    """The core law's class, parameters and derived moduli (summary.json ``law``, every analysis)."""
-    out = {"class": type(law).__name__}
-    for k in (*getattr(law, "PARAMETERS", ()), "G_E", "G_D", "mu_D", "P", "n_D", "G_NL", "G", "eta"):
-        v = getattr(law, k, None)
-        if isinstance(v, (int, float)):
-            out[k] = float(v)
-    G_T = getattr(law, "G_T", None)
-    if isinstance(G_T, (int, float)):
-        out["G_T"] = float(G_T)
-    if hasattr(law, "mu_D") and hasattr(law, "P"):
-        out["threshold_pa"] = float(law.mu_D * law.P)
-    return out
+    """The core law's class, parameters and derived moduli (summary.json ``law``, every analysis):
+    the law's own ``parameters()`` (constitutive.laws)."""
+    return law.parameters()
 
 
 def register_law_model(name: str, law: str, doc: str) -> None:

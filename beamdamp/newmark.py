@@ -42,15 +42,17 @@ alpha = 0 (machine precision for a linear structure), the algorithmic damping of
 alpha < 0; the energy-consistent scheme books its own dissipation as ``algorithmic`` and leaves
 ``numerical`` at round-off.
 
-Example
--------
->>> import numpy as np
->>> K = np.array([[4.0]]); M = np.eye(1)
->>> s = Structure(M=M, internal=lambda u, st: (K @ u, K, st),
-...               energy=lambda u, st: (0.5 * u @ K @ u, 0.0))
->>> r = integrate(s, u0=[1.0], v0=[0.0], dt=0.01, n_steps=314)
->>> round(float(r.u[-1, 0]), 2)        # cos(2 t) at t = 3.14
-1.0
+The Newton loop of a step is the structure's ``step`` (``CoreBeam.step``: compiled from the core
+law's point kernel, beamdamp.nonlinear.kernels.make_stepper); this module drives it: sub-stepping,
+energy accounts, compiled runs of many steps (:meth:`Newmark.advance`). The Python loops of both
+schemes are the tests' reference (tests/granular/reference_newmark.py).
+
+Example::
+
+    core = CoreBeam(beam, DahlLaw(G_E=2e6, G_D=8e6, mu_D=0.25, P=3e4))
+    r = integrate(core.structure(), u0, 0 * u0, dt=1e-5, n_steps=1000, state0=core.initial_state(),
+                  scheme=energy_consistent(0.01))
+    r.energy.balance_error                 # ~1e-13
 """
 
 from __future__ import annotations
@@ -142,20 +144,6 @@ def hht(alpha: float) -> Scheme:
 # structure
 
 
-def _default_solver(M, C, tangent, c_m: float, c_c: float, c_k: float) -> Callable:
-    """Factorise J = c_m M + c_c C + c_k K_t (sparse LU or dense LU) and return its solve."""
-    J = c_m * M + c_k * tangent
-    if C is not None and c_c != 0.0:
-        J = J + c_c * C
-    if sp.issparse(J):
-        return spla.splu(sp.csc_matrix(J)).solve
-    J = np.atleast_2d(np.asarray(J, dtype=float))
-    import scipy.linalg as sla
-
-    lu = sla.lu_factor(J)
-    return lambda rhs: sla.lu_solve(lu, rhs)
-
-
 @dataclass
 class Structure:
     """A discretised structure for :func:`integrate`.
@@ -172,28 +160,29 @@ class Structure:
     mass_solve(rhs) -> M^-1 rhs: optional (initial acceleration); default LU of M.
     internal_mean(u_n, u, committed_state) -> (f_mean, tangent, trial_state): the exact mean
         internal force over the straight path u_n -> u (du . f_mean = stored + dissipated
-        increment) and a ``tangent`` such that d f_mean / du = tangent / 2 in the solver's sense;
-        needed only by :func:`energy_consistent`.
-    step_mean(u_n, v_n, f_n, f_next, state, dt, theta, rtol, etol, max_iter, reuse_rate, norm_f_int_n, M_norm)
-        -> (u, v, a, f_mean, trial_state, iterations) or None: optional, the whole Newton loop of
-        one energy-consistent step (the equations of ``Newmark._try_step_mean``) in compiled code.
-    run_mean(committed, dt, theta, n_steps, forces, point, rtol, etol, max_iter, reuse_rate, M_norm) -> records:
-        optional, many such steps and their energy accounts in one compiled call (what
-        :meth:`Newmark.advance` calls; ``committed`` is a dict of the Newmark fields u, v, a, f_int,
-        f_ext, Mv, state, acc (the Energy fields as an array), dissipated0, updated in place).
+        increment) and a ``tangent`` such that d f_mean / du = tangent / 2 in the solver's sense
+        (what a Python loop of the energy-consistent scheme needs: the tests' reference).
+    step(committed, f_next, dt, scheme, control) -> (u, v, a, f_int, trial_state, iterations) or
+        None: the whole Newton loop of one step of ``scheme`` (``Newmark.committed`` and
+        ``Newmark.control`` give the other arguments; f_int is the step's internal force, its
+        exact mean for the energy-consistent scheme); None when Newton fails.
+        ``beamdamp.nonlinear.core.CoreBeam.step`` compiles it from the core law's point kernel.
+    run(committed, dt, scheme, n_steps, forces, point, control) -> records: optional, many such
+        steps and their energy accounts in one compiled call (what :meth:`Newmark.advance` calls;
+        ``committed`` is updated in place).
 
-    Example: a linear spring ``internal = lambda u, s: (K @ u, K, s)``.
+    Example: ``CoreBeam(beam, law).structure()``.
     """
 
     M: Any
     internal: Callable
     energy: Callable
     C: Any = None
-    solver: Callable = _default_solver
+    solver: Callable | None = None
     mass_solve: Callable | None = None
     internal_mean: Callable | None = None
-    step_mean: Callable | None = None
-    run_mean: Callable | None = None
+    step: Callable | None = None
+    run: Callable | None = None
 
 
 # --------------------------------------------------------------------------------------------
@@ -272,13 +261,7 @@ class Newmark:
     ``error_tol`` is set, if the Zienkiewicz-Xie local error estimate
     e = dt^2 |beta - 1/6| |a_{n+1} - a_n| exceeds error_tol * max|u|).
 
-    Example
-    -------
-    >>> import numpy as np
-    >>> s = Structure(M=np.eye(1), internal=lambda u, st: (u.copy(), np.eye(1), st),
-    ...               energy=lambda u, st: (0.5 * u @ u, 0.0))
-    >>> nm = Newmark(s, [1.0], [0.0]); iterations = nm.step(0.1); round(float(nm.u[0]), 4)
-    0.995
+    Example: ``nm = Newmark(core.structure(), u0, v0, state0=core.initial_state()); nm.step(1e-5)``.
     """
 
     def __init__(self, structure: Structure, u0, v0, state0=None, force: Callable | None = None,
@@ -304,8 +287,8 @@ class Newmark:
         if self.v.size != n:
             raise ValueError(f"v0 has {self.v.size} entries, u0 has {n}: they must match")
         self.state = state0
-        if self.scheme.discrete_gradient and structure.internal_mean is None:
-            raise ValueError("scheme energy-consistent needs a structure with internal_mean")
+        if structure.step is None:
+            raise ValueError("the structure has no step (a CoreBeam's structure() compiles one from its law)")
         self.f_ext = self._force(self.t)
         f_int, _, self.state = self.s.internal(self.u, self.state)
         self.f_int = np.asarray(f_int, dtype=float)
@@ -339,103 +322,25 @@ class Newmark:
         C = self.s.C
         return np.zeros_like(v) if C is None else C @ v
 
-    def _try_step_mean(self, dt: float):
-        """One step of the energy-consistent (discrete-gradient) scheme; the trial or None."""
-        M, C = self.s.M, self.s.C
-        u_n, v_n = self.u, self.v
-        f_next = self._force(self.t + dt)
-        if self.s.step_mean is not None:
-            out = self.s.step_mean(u_n, v_n, self.f_ext, f_next, self.state, dt, self.scheme.theta, self.rtol,
-                                   self.etol, self.max_iter, self.reuse_rate, _norm(self.f_int), self._M_norm)
-            return None if out is None else (*out[:4], f_next, *out[4:])
-        f_mean = 0.5 * (self.f_ext + f_next)
-        th = self.scheme.theta
-        # u_{n+1} - u_n = dt ((1/2 - theta) v_n + (1/2 + theta) v_{n+1}).  The unknown is the
-        # correction delta to the constant-velocity predictor u_n + dt v_n: then v = v_n + c_v delta
-        # and a = c_m delta exactly, with no difference of nearly equal velocities (whose round-off,
-        # times c_m M, used to be the residual's floor at small dt)
-        c_v = 1.0 / (dt * (0.5 + th))
-        c_m, c_c = c_v / dt, 0.5 * c_v
-        u_pred = u_n + dt * v_n
-        delta = np.zeros_like(u_n)
-        energy0 = None
-        # the scale of the forces: the load and the last step's internal force (|M a| and |f_int|
-        # of the converged step are within 2x of these; the predictor's own f_int is not a good
-        # scale: stiff high modes in dt v_n inflate it)
-        scale = max(_norm(f_mean), _norm(self.f_int), 1e-300)
-        floor = c_m * self._M_norm * (2.0 * dt * _norm(v_n)) * _INERTIA_ROUNDOFF
-        for it in range(1, self.max_iter + 1):
-            u = u_pred + delta
-            v = v_n + c_v * delta
-            a = c_m * delta
-            f_int, tangent, trial = self.s.internal_mean(u_n, u, self.state)
-            Ma = M @ a
-            r = f_mean - Ma - f_int - (0.5 * self._Cv(v + v_n) if C is not None else 0.0)
-            rnorm = _norm(r)
-            if not math.isfinite(rnorm):          # NaN or inf anywhere in r
-                return None
-            if rnorm <= _ROUNDOFF * scale + floor:
-                return u, v, a, f_int, f_next, trial, it - 1
-            if rnorm <= self.rtol * scale and (it == 1 or abs(du @ r) <= self.etol * energy0):
-                return u, v, a, f_int, f_next, trial, it - 1
-            if it == 1 or rnorm > self.reuse_rate * r_prev:
-                solve = self.s.solver(M, C, tangent, c_m, c_c, 0.5)
-            r_prev = rnorm
-            du = solve(r)
-            if energy0 is None:
-                energy0 = abs(du @ r)
-            delta = delta + du
-        return None
+    def committed(self) -> dict:
+        """The committed step as the structure's ``step`` and ``run`` read it: u, v, a, f_int, f_ext,
+        Mv (M v), state, acc (the Energy fields as an array, in ENERGY_FIELDS order), dissipated0."""
+        acc = self.acc
+        return {"u": self.u, "v": self.v, "a": self.a, "f_int": self.f_int, "f_ext": self.f_ext,
+                "Mv": self._Mv, "state": self.state, "dissipated0": self.dissipated0,
+                "acc": np.array([getattr(acc, k) for k in ENERGY_FIELDS])}
+
+    def control(self) -> dict:
+        """The Newton tolerances as the structure's ``step`` and ``run`` read them."""
+        return {"rtol": self.rtol, "etol": self.etol, "max_iter": self.max_iter, "reuse_rate": self.reuse_rate,
+                "M_norm": self._M_norm}
 
     def _try_step(self, dt: float):
-        """One Newton-solved step of size dt from the committed state; returns the trial or None."""
-        if self.scheme.discrete_gradient:
-            return self._try_step_mean(dt)
-        al, be, ga = self.scheme.alpha, self.scheme.beta, self.scheme.gamma
-        M, C = self.s.M, self.s.C
-        u_n, v_n, a_n = self.u, self.v, self.a
+        """One Newton-solved step of size dt from the committed state (the structure's ``step``);
+        returns the trial (u, v, a, f_int, f_next, state, iterations) or None."""
         f_next = self._force(self.t + dt)
-        f_alpha = (1.0 + al) * f_next - al * self.f_ext
-        hist = -al * (self.f_int + self._Cv(v_n)) if al != 0.0 else 0.0
-        c_m = 1.0 / (be * dt * dt)
-        c_c = (1.0 + al) * ga / (be * dt)
-        c_k = 1.0 + al
-        # constant-velocity predictor: a_n carries the undamped high-frequency content of the
-        # mesh (omega dt >> 1), which a constant-acceleration predictor amplifies (measured: 3.9
-        # instead of 3.0 Newton iterations per step on a Dahl-core beam).  The increment is the
-        # unknown: c_m (u - u_n - dt v_n) would lose digits to cancellation.
-        step_u = dt * v_n
-        energy0 = None
-        inertia_floor = None
-        for it in range(1, self.max_iter + 1):
-            u = u_n + step_u
-            a = c_m * (step_u - dt * v_n) - (0.5 / be - 1.0) * a_n
-            v = v_n + dt * ((1.0 - ga) * a_n + ga * a)
-            f_int, tangent, trial = self.s.internal(u, self.state)
-            f_int = np.asarray(f_int, dtype=float)
-            Ma = M @ a
-            r = f_alpha - Ma - (1.0 + al) * (f_int + self._Cv(v)) - hist
-            if not math.isfinite(_norm(r)):       # NaN or inf anywhere in r
-                return None
-            scale = max(_norm(Ma), _norm(f_int), _norm(f_alpha), _norm(self.f_int), 1e-300)
-            if inertia_floor is None:
-                # round-off of the inertia term c_m M (du - dt v_n), the usual limit at small dt
-                inertia_floor = c_m * _norm(M @ (np.abs(step_u) + dt * np.abs(v_n))) * _INERTIA_ROUNDOFF
-            rnorm = _norm(r)
-            # below the round-off floor no iteration can improve the residual any further
-            if rnorm <= _ROUNDOFF * scale + inertia_floor:
-                return u, v, a, f_int, f_next, trial, it - 1
-            # the energy test needs a correction; before the first one the residual alone decides
-            if rnorm <= self.rtol * scale and (it == 1 or abs(du @ r) <= self.etol * energy0):
-                return u, v, a, f_int, f_next, trial, it - 1
-            if it == 1 or rnorm > self.reuse_rate * r_prev:
-                solve = self.s.solver(M, C, tangent, c_m, c_c, c_k)
-            r_prev = rnorm
-            du = solve(r)
-            if energy0 is None:
-                energy0 = abs(du @ r)
-            step_u = step_u + du
-        return None
+        out = self.s.step(self.committed(), f_next, dt, self.scheme, self.control())
+        return None if out is None else (*out[:4], f_next, *out[4:])
 
     def step(self, dt: float, _depth: int = 0) -> int:
         """Advance by dt (sub-stepping when needed); returns the Newton iterations used."""
@@ -482,9 +387,9 @@ class Newmark:
 
     @property
     def compiled(self) -> bool:
-        """Whether :meth:`advance` can run: the structure has ``run_mean``, the scheme is the
-        energy-consistent one and the step size is fixed (no ``error_tol``)."""
-        return self.s.run_mean is not None and self.scheme.discrete_gradient and self.error_tol is None
+        """Whether :meth:`advance` can run: the structure has ``run`` and the step size is fixed
+        (no ``error_tol``)."""
+        return self.s.run is not None and self.error_tol is None
 
     def advance(self, dt: float, n_steps: int, point: int = -1) -> dict:
         """Up to n_steps steps of size dt in one compiled call; the records of the steps done.
@@ -496,8 +401,7 @@ class Newmark:
         :class:`Energy`'s fields in order), newton (k,). Needs :attr:`compiled`.
         """
         if not self.compiled:
-            raise RuntimeError("advance needs a structure with run_mean, the energy-consistent scheme and no "
-                               "error_tol; use step()")
+            raise RuntimeError("advance needs a structure with run and no error_tol; use step()")
         if not dt > 0.0:
             raise ValueError(f"dt = {dt!r} must be > 0 (time step in s)")
         times = np.empty(int(n_steps))
@@ -508,11 +412,8 @@ class Newmark:
         forces = (np.stack([self._force(t) for t in times]) if self.force is not None and times.size
                   else np.zeros((0, self.u.size)))
         acc = self.acc
-        committed = {"u": self.u, "v": self.v, "a": self.a, "f_int": self.f_int, "f_ext": self.f_ext,
-                     "Mv": self._Mv, "state": self.state, "dissipated0": self.dissipated0,
-                     "acc": np.array([getattr(acc, k) for k in ENERGY_FIELDS])}
-        rec = self.s.run_mean(committed, dt, self.scheme.theta, times.size, forces, point, self.rtol, self.etol,
-                              self.max_iter, self.reuse_rate, self._M_norm)
+        committed = self.committed()
+        rec = self.s.run(committed, dt, self.scheme, times.size, forces, point, self.control())
         done = rec["newton"].size
         if done:
             self.u, self.v, self.a, self.f_int, self.f_ext = (committed[k] for k in ("u", "v", "a", "f_int", "f_ext"))
@@ -540,8 +441,8 @@ def integrate(structure: Structure, u0, v0, dt: float, n_steps: int, state0=None
     ``record_fields=False`` skips storing full u, v, a (long runs of large models).
     Extra keywords go to :class:`Newmark` (rtol, etol, max_iter, max_halvings, error_tol, reuse_rate).
 
-    Example: ``integrate(s, [1.0], [0.0], dt=0.01, n_steps=1000).energy.balance_error`` is ~1e-15
-    for a linear spring.
+    Example: ``integrate(core.structure(), u0, v0, dt=1e-5, n_steps=1000).energy.balance_error`` is
+    ~1e-13 with the energy-consistent scheme.
     """
     n_steps = int(n_steps)
     if n_steps < 1:

@@ -212,20 +212,21 @@ def element_study(amplitudes):
     return out
 
 
-def _piece_timers():
-    """Numba loops that time one piece of the compiled Newton step m times (no dispatch in the timing)."""
+def _piece_timers(point):
+    """Numba loops that time one piece of the compiled Newton step m times (no dispatch in the
+    timing); ``point`` the law's point kernel."""
     from numba import njit
 
     from beamdamp.nonlinear import kernels as K
 
     @njit
-    def residual(B, Bt, base, u, g, tau_w, Btau, Ad, family, lp, g0, tD0, m):
-        nq = tD0.size
+    def residual(B, Bt, base, u, g, tau_w, Btau, Ad, p, g0, z0, z1, m):
+        nq = g0.size
         for _ in range(m):
             K.csr_matvec(B[0], B[1], B[2], u, g)
             for q in range(nq):
-                td, t, d = K._core_point(family, lp, g0[q], tD0[q], g[q])
-                tau_w[q] = td + t + d
+                td, t, psi, d = point(p, q, g0[q], g[q], z0, z1)
+                tau_w[q] = td + t + psi + d
             K.csr_matvec(Bt[0], Bt[1], Bt[2], tau_w, Btau)
             K.band_matvec(base, u, Ad)
 
@@ -255,15 +256,16 @@ def _piece_timers():
 def _breakdown(core, u0, n_newton, n_factor, total_ms):
     """ms per step of each piece of the compiled step, times its count per step; the rest is the
     run kernel's own loops (kinematics, energy accounts, records) and Python between chunks."""
-    residual, factor, solve, per_step = _piece_timers()
+    residual, factor, solve, per_step = _piece_timers(core.kernel.point)
     n, nq = core._n, core.w.size
-    family, lp = core._compiled_law()
-    ops = core._step_ops
-    B, Bt = ops[3:6], ops[6:9]
+    ops = core._ops
+    B, Bt = (ops.B_p, ops.B_i, ops.B_x), (ops.Bt_p, ops.Bt_i, ops.Bt_x)
+    z0 = np.zeros((nq, core.kernel.n_internal))
     u = u0[core.perm]
     g0 = core.B @ u0
     base = core.band(np.zeros(nq), 4e9, 0.0, 0.5)
-    args_r = (B, Bt, base, u, np.empty(nq), np.empty(nq), np.empty(n), np.empty(n), family, lp, 0.9 * g0, np.zeros(nq))
+    args_r = (B, Bt, base, u, np.empty(nq), np.empty(nq), np.empty(n), np.empty(n), core.kernel.params, 0.9 * g0, z0,
+              z0.copy())
     args_f = (base, core.scatter, np.full(nq, 1e6), base.copy())
     ab = core.band(np.full(nq, 1e6), 4e9, 0.0, 0.5)
     from beamdamp.nonlinear.kernels import band_cholesky
@@ -293,11 +295,16 @@ def speed(n_steps, rounds=5):
     """ms per step of a 100-element beam, interleaved in rounds (this machine's speed drifts):
     the product (``simulate``: compiled runs of steps, energy accounts and records included)
     against the compiled single step driven by Newmark.step (the product before 2026-12-16
-    session 4), the Python Newton loop of beamdamp.newmark (same equations) and a scipy sparse-LU
+    session 4), the Python Newton loop of the tests' reference (same equations) and a scipy sparse-LU
     Newton solve (baseline)."""
     import dataclasses
 
-    from beamdamp.newmark import Structure, energy_consistent, integrate, _default_solver
+    import sys
+
+    from beamdamp.newmark import energy_consistent, integrate
+
+    sys.path.insert(0, str(ROOT / "tests" / "granular"))
+    from reference_newmark import Structure, default_solver, reference    # the Python Newton loops
     from beamdamp.nonlinear.core import CoreBeam
     from beamdamp.nonlinear.equivalent_linear import amplitude_curves
     from beamdamp.nonlinear.transient import linear_shape, simulate
@@ -313,7 +320,7 @@ def speed(n_steps, rounds=5):
 
     def sparse_solver(M, C, tangent, c_m, c_c, c_k):
         J = c_m * beam.M + c_k * (Kf + B.T @ (B.multiply((w * tangent)[:, None])))
-        return _default_solver(J, None, 0 * J, 1.0, 0.0, 0.0)
+        return default_solver(J, None, 0 * J, 1.0, 0.0, 0.0)
 
     def run_simulate(n, rtol=1e-7):
         t0 = time.perf_counter()
@@ -327,12 +334,11 @@ def speed(n_steps, rounds=5):
                       **newton)
         return 1e3 * (time.perf_counter() - t0) / n, r
 
-    no_run = dataclasses.replace(s, run_mean=None)
+    no_run = dataclasses.replace(s, run=None)
     variants = {
         "compiled_run": lambda: run_simulate(n_steps),
         "compiled_step": lambda: run_steps(no_run, n_steps // 2),
-        "python_newton_loop": lambda: run_steps(dataclasses.replace(s, step_mean=None, run_mean=None),
-                                                max(n_steps // 5, 400)),
+        "python_newton_loop": lambda: run_steps(reference(s), max(n_steps // 5, 400)),
         "scipy_sparse_lu": lambda: run_steps(Structure(M=beam.M, internal=core.internal, energy=core.energy,
                                                        internal_mean=core.internal_mean, solver=sparse_solver),
                                              max(n_steps // 20, 200)),

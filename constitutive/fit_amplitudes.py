@@ -198,9 +198,10 @@ def steady_metrics(law, gamma_m) -> tuple[np.ndarray, np.ndarray]:
     g = np.atleast_1d(np.asarray(gamma_m, dtype=float))
     if isinstance(law, MasingLaw):
         return np.asarray(law.secant_modulus(g)), np.asarray(law.loss_factor(g))
+    from constitutive.integrate import reduced_stress
     from constitutive.linearise import steady_cusp
 
-    tau_m = steady_cusp(law, g) + (law.G_E + law.G_NL * g * g) * g
+    tau_m = reduced_stress(steady_cusp(law, g), g, law.G_E, law.G_NL)
     e_diss = np.pi * g * g * np.imag(np.asarray(law.complex_modulus(g)))
     return tau_m / g, e_diss / (np.pi * tau_m * g)
 

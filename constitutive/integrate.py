@@ -64,6 +64,32 @@ _CONTRACT = {"contract"}
 
 
 # ----------------------------------------------------------------------------------------------
+# the reduced law's closed-form part (paper Eqs. model_reduit, model_reduit_NL), once: a plain
+# function (numpy arrays, the laws' reference paths) and the same function compiled (the kernels)
+# ----------------------------------------------------------------------------------------------
+def reduced_stress(tau_D, gamma, G_E, G_NL):
+    """tau = tau_D + (G_E + G_NL gamma^2) gamma (Pa): the Dahl stress plus the linear and cubic
+    elastic stresses. Scalars or arrays. Example: ``reduced_stress(1e6, 1e-3, 2e9, 0.0)`` -> 3e6."""
+    return tau_D + (G_E + G_NL * gamma * gamma) * gamma
+
+
+def reduced_tangent(tangent_D, gamma, G_E, G_NL):
+    """d tau / d gamma = tangent_D + G_E + 3 G_NL gamma^2 (Pa). Example: ``reduced_tangent(0, 1, 2, 1)`` -> 5."""
+    return tangent_D + G_E + 3.0 * G_NL * gamma * gamma
+
+
+def reduced_free_energy(tau_D, gamma, G_E, G_NL, G_D):
+    """psi = tau_D^2 / (2 G_D) + G_E gamma^2 / 2 + G_NL gamma^4 / 4 (J/m^3), the recoverable
+    energy of the Dahl element and the elastic springs. Example: ``reduced_free_energy(0, 1e-3, 2e9, 0, 1)`` -> 1e3."""
+    return tau_D * tau_D * (0.5 / G_D) + gamma * gamma * (0.5 * G_E + 0.25 * G_NL * gamma * gamma)
+
+
+reduced_stress_nb = numba.njit(cache=True, inline="always")(reduced_stress)
+reduced_tangent_nb = numba.njit(cache=True, inline="always")(reduced_tangent)
+reduced_free_energy_nb = numba.njit(cache=True, inline="always")(reduced_free_energy)
+
+
+# ----------------------------------------------------------------------------------------------
 # numpy reference
 # ----------------------------------------------------------------------------------------------
 def _rate_factor(u, n_D):
@@ -275,8 +301,8 @@ def dahl_update_serial(gamma0, tau_D0, diss0, gamma1, G_E, G_D, c, n_D, G_NL,
     for i in range(gamma1.shape[0]):
         g = gamma1[i]
         td, t, d = _dahl_point(gamma0[i], tau_D0[i], g, c, G_D, n_D)
-        tau[i] = td + (G_E + G_NL * g * g) * g
-        tangent[i] = t + G_E + 3.0 * G_NL * g * g
+        tau[i] = reduced_stress_nb(td, g, G_E, G_NL)
+        tangent[i] = reduced_tangent_nb(t, g, G_E, G_NL)
         tau_D1[i] = td
         diss1[i] = diss0[i] + d
 
@@ -288,8 +314,8 @@ def dahl_update_parallel(gamma0, tau_D0, diss0, gamma1, G_E, G_D, c, n_D, G_NL,
     for i in numba.prange(gamma1.shape[0]):
         g = gamma1[i]
         td, t, d = _dahl_point(gamma0[i], tau_D0[i], g, c, G_D, n_D)
-        tau[i] = td + (G_E + G_NL * g * g) * g
-        tangent[i] = t + G_E + 3.0 * G_NL * g * g
+        tau[i] = reduced_stress_nb(td, g, G_E, G_NL)
+        tangent[i] = reduced_tangent_nb(t, g, G_E, G_NL)
         tau_D1[i] = td
         diss1[i] = diss0[i] + d
 
@@ -429,8 +455,8 @@ def pressure_dahl_update_serial(gamma0, tau_D0, diss0, gamma1, G_E, G_D, mu_D, P
         g = gamma1[i]
         m = _pressure_point_substeps(gamma0[i], g, P0, R, max_change, max_substeps)
         td, t, d = _pressure_dahl_point(gamma0[i], tau_D0[i], g, G_D, mu_D, P0, R, n_D, m)
-        tau[i] = td + (G_E + G_NL * g * g) * g
-        tangent[i] = t + G_E + 3.0 * G_NL * g * g
+        tau[i] = reduced_stress_nb(td, g, G_E, G_NL)
+        tangent[i] = reduced_tangent_nb(t, g, G_E, G_NL)
         tau_D1[i] = td
         diss1[i] = diss0[i] + d
 
@@ -443,8 +469,8 @@ def pressure_dahl_update_parallel(gamma0, tau_D0, diss0, gamma1, G_E, G_D, mu_D,
         g = gamma1[i]
         m = _pressure_point_substeps(gamma0[i], g, P0, R, max_change, max_substeps)
         td, t, d = _pressure_dahl_point(gamma0[i], tau_D0[i], g, G_D, mu_D, P0, R, n_D, m)
-        tau[i] = td + (G_E + G_NL * g * g) * g
-        tangent[i] = t + G_E + 3.0 * G_NL * g * g
+        tau[i] = reduced_stress_nb(td, g, G_E, G_NL)
+        tangent[i] = reduced_tangent_nb(t, g, G_E, G_NL)
         tau_D1[i] = td
         diss1[i] = diss0[i] + d
 

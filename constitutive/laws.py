@@ -9,20 +9,29 @@ Every law is an immutable parameter set with
 - ``free_energy(state)``: recoverable energy density (J/m^3); ``state.dissipated`` accumulates the
   dissipation density (J/m^3), so work = free energy + dissipated holds increment by increment;
 - ``complex_modulus(gamma_a)``: equivalent complex shear modulus G' + i G'' (Pa);
-- ``G_T``: initial tangent shear modulus (Pa).
+- ``G_T``: initial tangent shear modulus (Pa), the small-amplitude limit of the storage modulus;
+- ``parameters()``: the law's parameters and derived moduli as plain floats (summary.json ``law``).
+
+A time-domain law also owns one compiled point kernel (``kernel()``, a :class:`PointKernel`):
+the solvers (beamdamp.nonlinear.kernels.make_stepper) call it and never copy the law's formulas.
+docs/design.md, "Law point kernels", says how to add one.
 
 Stresses are work-conjugate to the engineering shear strain gamma (V tau d gamma is the work), SI.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
+import numba
 import numpy as np
 
 from constitutive import integrate
+from constitutive.integrate import (reduced_free_energy, reduced_free_energy_nb, reduced_stress, reduced_stress_nb,
+                                    reduced_tangent, reduced_tangent_nb)
 
 # Parallel kernel pays off above this many points (thread start-up ~ tens of microseconds).
 _PARALLEL_MIN_POINTS = 20_000
@@ -39,6 +48,68 @@ class LawState(NamedTuple):
     gamma: np.ndarray
     tau_D: np.ndarray
     dissipated: np.ndarray
+
+
+class PointKernel(NamedTuple):
+    """A law's compiled point kernel and its parameter record (docs/design.md, "Law point kernels").
+
+    ``point(p, q, g0, g1, z0, z1) -> (tau1, tangent1, psi1, D)``: Numba function (njit, cache=True,
+    inline="always") advancing material point q from strain g0 to g1 in one monotone increment
+    from its internal variables z0[q, :] (read only) to z1[q, :] (written); returns the stress at
+    g1 (Pa), the consistent tangent d tau1 / d g1 (Pa), the free energy density of the new state
+    (J/m^3) and the dissipation density of the increment (J/m^3, >= 0), so that
+    work = psi1 - psi0 + D. For g1 == g0 it returns the committed stress and free energy, D = 0.
+    ``params``: the record ``p`` (a NamedTuple of floats, ints or arrays: fields read by name);
+    ``n_internal``: internal variables per point (columns of z); ``name``: the law's kind
+    (one compiled stepper per kind and kernel source, beamdamp.nonlinear.kernels.make_stepper).
+
+    Example: ``k = DahlLaw(2e6, 8e6, 0.25, 3e4).kernel(); k.point(k.params, 0, 0.0, 1e-4,
+    np.zeros((1, 1)), np.empty((1, 1)))``.
+    """
+
+    name: str
+    point: Any
+    params: tuple
+    n_internal: int
+
+
+class DahlParams(NamedTuple):
+    """Parameter record of the Dahl point kernel: moduli G_E, G_NL, G_D (Pa), threshold c = mu_D P
+    (Pa), exponent n_D (-)."""
+
+    G_E: float
+    G_NL: float
+    G_D: float
+    c: float
+    n_D: float
+
+
+@numba.njit(cache=True, inline="always")
+def _reduced_point(p, q, g1, z1, td, t, d):
+    """A Dahl-family point kernel's result from its Dahl element's (tau_D1, tangent_D, D): writes
+    z1[q, 0] = tau_D1, returns (tau, tangent, psi, D) of the reduced law."""
+    z1[q, 0] = td
+    return (reduced_stress_nb(td, g1, p.G_E, p.G_NL), reduced_tangent_nb(t, g1, p.G_E, p.G_NL),
+            reduced_free_energy_nb(td, g1, p.G_E, p.G_NL, p.G_D), d)
+
+
+@numba.njit(cache=True, inline="always")
+def dahl_point(p, q, g0, g1, z0, z1):
+    """Point kernel of :class:`DahlLaw` (``PointKernel``); z = (tau_D,), the Dahl stress (Pa)."""
+    td, t, d = integrate._dahl_point(g0, z0[q, 0], g1, p.c, p.G_D, p.n_D)
+    return _reduced_point(p, q, g1, z1, td, t, d)
+
+
+def _dahl_internal(state) -> tuple:
+    """(gamma, z, dissipated) of a Dahl-family LawState as flat float arrays, z = tau_D[:, None]."""
+    return (np.ascontiguousarray(state.gamma, dtype=float).ravel(),
+            np.ascontiguousarray(state.tau_D, dtype=float).reshape(-1, 1),
+            np.ascontiguousarray(state.dissipated, dtype=float).ravel())
+
+
+def _dahl_state(gamma, z, dissipated, shape):
+    """The LawState of flat arrays (the inverse of ``_dahl_internal``)."""
+    return LawState(np.reshape(gamma, shape), np.reshape(z[:, 0], shape), np.reshape(dissipated, shape))
 
 
 # ----------------------------------------------------------------------------------------------
@@ -87,13 +158,8 @@ def _check_state(state, gamma_new) -> tuple[LawState, np.ndarray]:
 
 
 def _dahl_free_energy(state: LawState, G_D: float, G_E: float, G_NL: float) -> np.ndarray:
-    g = np.asarray(state.gamma, dtype=float)
-    t = np.asarray(state.tau_D, dtype=float)
-    g2 = g * g
-    # a solver evaluates this every Newton iteration: no power, no cubic term when G_NL = 0
-    if G_NL == 0.0:
-        return t * t * (0.5 / G_D) + (0.5 * G_E) * g2
-    return t * t * (0.5 / G_D) + g2 * (0.5 * G_E + (0.25 * G_NL) * g2)
+    return reduced_free_energy(np.asarray(state.tau_D, dtype=float), np.asarray(state.gamma, dtype=float),
+                               G_E, G_NL, G_D)
 
 
 def _kernel_update(serial, parallel, state: LawState, g1: np.ndarray, params: tuple):
@@ -112,6 +178,23 @@ def _kernel_update(serial, parallel, state: LawState, g1: np.ndarray, params: tu
     return tau.reshape(shape), tangent.reshape(shape), new
 
 
+class _Described:
+    """``parameters()`` of the law dataclasses (one implementation for all)."""
+
+    def parameters(self) -> dict:
+        """The law's class, its numeric parameters, G_T and (Dahl law) the threshold mu_D P, as plain
+        floats: summary.json ``law``. Example: ``LinearElastic(G=1e8).parameters()["G_T"]`` -> 1e8."""
+        out = {"class": type(self).__name__}
+        for f in dataclasses.fields(self):
+            v = getattr(self, f.name)
+            if isinstance(v, (int, float)) and not isinstance(v, bool):
+                out[f.name] = float(v)
+        out["G_T"] = float(self.G_T)
+        if isinstance(getattr(self, "threshold", None), float):
+            out["threshold_pa"] = self.threshold
+        return out
+
+
 def _zero_state(shape) -> LawState:
     return LawState(np.zeros(shape), np.zeros(shape), np.zeros(shape))
 
@@ -120,7 +203,7 @@ def _zero_state(shape) -> LawState:
 # Dahl law
 # ----------------------------------------------------------------------------------------------
 @dataclass(frozen=True)
-class DahlLaw:
+class DahlLaw(_Described):
     """Reduced elasto-frictional law (paper Eqs. model_reduit, model_dahl, model_reduit_NL).
 
         tau = tau_D + G_E gamma + G_NL gamma^3,
@@ -161,6 +244,18 @@ class DahlLaw:
         """Coulomb threshold c = mu_D P of the Dahl stress, Pa."""
         return self.mu_D * self.P
 
+    def kernel(self) -> PointKernel:
+        """The compiled point kernel :func:`dahl_point` with this law's :class:`DahlParams`."""
+        return PointKernel("dahl", dahl_point, DahlParams(self.G_E, self.G_NL, self.G_D, self.threshold, self.n_D), 1)
+
+    internal_variables = staticmethod(_dahl_internal)
+    state_from = staticmethod(_dahl_state)
+
+    def stress(self, state: LawState) -> np.ndarray:
+        """Stress tau = tau_D + G_E gamma + G_NL gamma^3 (Pa) of a committed state."""
+        return reduced_stress(np.asarray(state.tau_D, dtype=float), np.asarray(state.gamma, dtype=float),
+                              self.G_E, self.G_NL)
+
     def initial_state(self, shape=()) -> LawState:
         """All-zero state (virgin material at gamma = 0) of the given array shape."""
         return _zero_state(shape)
@@ -178,8 +273,8 @@ class DahlLaw:
         if backend == "numpy":
             tau_D1, tangent_D, d = integrate.dahl_increment_numpy(
                 state.gamma, state.tau_D, g1, self.threshold, self.G_D, self.n_D)
-            tau = tau_D1 + (self.G_E + self.G_NL * g1 * g1) * g1
-            tangent = tangent_D + self.G_E + 3.0 * self.G_NL * g1 * g1
+            tau = reduced_stress(tau_D1, g1, self.G_E, self.G_NL)
+            tangent = reduced_tangent(tangent_D, g1, self.G_E, self.G_NL)
             return tau, tangent, LawState(g1.copy(), tau_D1, state.dissipated + d)
         if backend != "numba":
             raise ValueError(f"backend must be 'numba' or 'numpy', got {backend!r}")
@@ -194,7 +289,7 @@ class DahlLaw:
         """
         g = _check_path(gamma)
         tau_D = _dahl_path(g, self.threshold, self.G_D, self.n_D)
-        return tau_D + (self.G_E + self.G_NL * g * g) * g
+        return reduced_stress(tau_D, g, self.G_E, self.G_NL)
 
     def free_energy(self, state: LawState) -> np.ndarray:
         """Recoverable energy density psi = tau_D^2/(2 G_D) + G_E gamma^2/2 + G_NL gamma^4/4 (J/m^3)."""
@@ -219,7 +314,7 @@ def _dahl_path(g: np.ndarray, c: float, G_D: float, n_D: float) -> np.ndarray:
 # pressure-coupled Dahl law (the paper's suggested improvement)
 # ----------------------------------------------------------------------------------------------
 @dataclass(frozen=True)
-class PressureDahlLaw:
+class PressureDahlLaw(_Described):
     """Dahl law whose Coulomb threshold follows the Reynolds pressure (paper Eq. Reynolds_pressure):
 
         P~(gamma) = P0 + R gamma^2,   tau = tau_D + G_E gamma + G_NL gamma^3,
@@ -293,6 +388,20 @@ class PressureDahlLaw:
         """All-zero state (virgin material at gamma = 0) of the given array shape."""
         return _zero_state(shape)
 
+    def kernel(self) -> PointKernel:
+        """The compiled point kernel :func:`pressure_dahl_point` with this law's :class:`PressureDahlParams`."""
+        return PointKernel("pressure-dahl", pressure_dahl_point,
+                           PressureDahlParams(self.G_E, self.G_NL, self.G_D, self.mu_D, self.P0, self.R, self.n_D,
+                                              self.max_threshold_change, int(self.max_substeps)), 1)
+
+    internal_variables = staticmethod(_dahl_internal)
+    state_from = staticmethod(_dahl_state)
+
+    def stress(self, state: LawState) -> np.ndarray:
+        """Stress tau = tau_D + G_E gamma + G_NL gamma^3 (Pa) of a committed state."""
+        return reduced_stress(np.asarray(state.tau_D, dtype=float), np.asarray(state.gamma, dtype=float),
+                              self.G_E, self.G_NL)
+
     def _kernel_args(self):
         return (self.G_D, self.mu_D, self.P0, self.R, self.n_D)
 
@@ -311,8 +420,8 @@ class PressureDahlLaw:
         if backend == "numpy":
             tau_D1, tangent_D, d = integrate.pressure_dahl_increment_numpy(
                 state.gamma, state.tau_D, g1, *self._kernel_args(), *steps)
-            tau = tau_D1 + (self.G_E + self.G_NL * g1 * g1) * g1
-            tangent = tangent_D + self.G_E + 3.0 * self.G_NL * g1 * g1
+            tau = reduced_stress(tau_D1, g1, self.G_E, self.G_NL)
+            tangent = reduced_tangent(tangent_D, g1, self.G_E, self.G_NL)
             return tau, tangent, LawState(g1.copy(), tau_D1, np.asarray(state.dissipated, dtype=float) + d)
         if backend != "numba":
             raise ValueError(f"backend must be 'numba' or 'numpy', got {backend!r}")
@@ -330,7 +439,7 @@ class PressureDahlLaw:
         tau_D = np.empty(g.size)
         integrate.pressure_dahl_path(np.ascontiguousarray(g), *self._kernel_args(),
                                      self.max_threshold_change, int(self.max_substeps), tau_D)
-        return tau_D + (self.G_E + self.G_NL * g * g) * g
+        return reduced_stress(tau_D, g, self.G_E, self.G_NL)
 
     def free_energy(self, state: LawState) -> np.ndarray:
         """psi = tau_D^2/(2 G_D) + G_E gamma^2/2 + G_NL gamma^4/4 (J/m^3)."""
@@ -343,11 +452,58 @@ class PressureDahlLaw:
         return complex_modulus(self, gamma_a)
 
 
+class PressureDahlParams(NamedTuple):
+    """Parameter record of the pressure-coupled Dahl point kernel: G_E, G_NL, G_D, mu_D, P0, R, n_D
+    (as :class:`PressureDahlLaw`), the substep rule max_change (-) and max_substeps (int)."""
+
+    G_E: float
+    G_NL: float
+    G_D: float
+    mu_D: float
+    P0: float
+    R: float
+    n_D: float
+    max_change: float
+    max_substeps: int
+
+
+@numba.njit(cache=True, inline="always")
+def pressure_dahl_point(p, q, g0, g1, z0, z1):
+    """Point kernel of :class:`PressureDahlLaw` (``PointKernel``); z = (tau_D,) (Pa)."""
+    m = integrate._pressure_point_substeps(g0, g1, p.P0, p.R, p.max_change, p.max_substeps)
+    td, t, d = integrate._pressure_dahl_point(g0, z0[q, 0], g1, p.G_D, p.mu_D, p.P0, p.R, p.n_D, m)
+    return _reduced_point(p, q, g1, z1, td, t, d)
+
+
 # ----------------------------------------------------------------------------------------------
 # comparison cores
 # ----------------------------------------------------------------------------------------------
+def _linear(G, gamma):
+    """(tau, tangent, psi) = (G gamma, G, G gamma^2 / 2) of the linear elastic law."""
+    return G * gamma, G, 0.5 * G * gamma * gamma
+
+
+_linear_nb = numba.njit(cache=True, inline="always")(_linear)
+
+
+class LinearParams(NamedTuple):
+    """Parameter record of the linear point kernel: shear modulus G (Pa)."""
+
+    G: float
+
+
+@numba.njit(cache=True, inline="always")
+def linear_point(p, q, g0, g1, z0, z1):
+    """Point kernel of :class:`LinearElastic` (``PointKernel``): no internal variables, D = 0."""
+    tau, tangent, psi = _linear_nb(p.G, g1)
+    return tau, tangent, psi, 0.0
+
+
+# ----------------------------------------------------------------------------------------------
+# other cores
+# ----------------------------------------------------------------------------------------------
 @dataclass(frozen=True)
-class LinearElastic:
+class LinearElastic(_Described):
     """Linear elastic shear law tau = G gamma (G in Pa); free energy G gamma^2/2, no dissipation.
 
     Example: ``LinearElastic(G=1e8).complex_modulus(0.01)`` -> (1e8+0j).
@@ -363,6 +519,25 @@ class LinearElastic:
         """Shear modulus G (Pa)."""
         return self.G
 
+    def kernel(self) -> PointKernel:
+        """The compiled point kernel :func:`linear_point` (no internal variables)."""
+        return PointKernel("linear", linear_point, LinearParams(self.G), 0)
+
+    @staticmethod
+    def internal_variables(state) -> tuple:
+        """(gamma, z (n, 0), dissipated) as flat float arrays."""
+        g = np.ascontiguousarray(state.gamma, dtype=float).ravel()
+        return g, np.zeros((g.size, 0)), np.ascontiguousarray(state.dissipated, dtype=float).ravel()
+
+    @staticmethod
+    def state_from(gamma, z, dissipated, shape):
+        """The LawState of flat arrays (tau_D = 0)."""
+        return LawState(np.reshape(gamma, shape), np.zeros(shape), np.reshape(dissipated, shape))
+
+    def stress(self, state: LawState) -> np.ndarray:
+        """tau = G gamma (Pa) of a state."""
+        return _linear(self.G, np.asarray(state.gamma, dtype=float))[0]
+
     def initial_state(self, shape=()) -> LawState:
         """All-zero state of the given array shape."""
         return _zero_state(shape)
@@ -370,17 +545,17 @@ class LinearElastic:
     def update(self, state: LawState, gamma_new, check: bool = True):
         """Returns ``(G gamma_new, G, new_state)``; ``check=False`` skips the input validation."""
         state, g1 = _check_state(state, gamma_new) if check else (state, np.asarray(gamma_new, dtype=float))
-        return self.G * g1, np.full(g1.shape, self.G), LawState(
+        tau, tangent, _ = _linear(self.G, g1)
+        return tau, np.full(g1.shape, tangent), LawState(
             g1.copy(), np.zeros(g1.shape), np.asarray(state.dissipated, dtype=float).copy())
 
     def stress_history(self, gamma) -> np.ndarray:
         """tau = G gamma along the path (Pa)."""
-        return self.G * _check_path(gamma)
+        return _linear(self.G, _check_path(gamma))[0]
 
     def free_energy(self, state: LawState) -> np.ndarray:
         """psi = G gamma^2 / 2 (J/m^3)."""
-        g = np.asarray(state.gamma, dtype=float)
-        return 0.5 * self.G * g * g
+        return _linear(self.G, np.asarray(state.gamma, dtype=float))[2]
 
     def complex_modulus(self, gamma_a):
         """G + 0i at every amplitude (broadcasts)."""
@@ -389,7 +564,7 @@ class LinearElastic:
 
 
 @dataclass(frozen=True)
-class Viscoelastic:
+class Viscoelastic(_Described):
     """Constant complex modulus G* = G (1 + i eta) (G in Pa, loss factor eta >= 0): a
     frequency-domain model of an elastomer core (hysteretic damping), for modal and
     frequency-response analyses only.

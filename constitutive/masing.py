@@ -57,7 +57,7 @@ from typing import NamedTuple
 import numba
 import numpy as np
 
-from constitutive.laws import _check_param, _check_path, _check_strain
+from constitutive.laws import _check_param, _check_path, _check_strain, _Described
 
 __all__ = ["MasingLaw", "IwanState", "IwanParams", "iwan_point", "masing_hyperbolic_loss_factor"]
 
@@ -177,7 +177,7 @@ def _iwan_path(p, g, tau):
 
 
 @dataclass(frozen=True)
-class MasingLaw:
+class MasingLaw(_Described):
     """Masing law, modified-hyperbolic backbone, exact Iwan realisation (module docstring).
 
     G_max (Pa, > 0), gamma_r (-, > 0), a (-, in (0, 1]); discretisation: ``nodes_per_decade``

@@ -174,11 +174,12 @@ def format_report(result) -> str:
 def _model_parts(result, loop):
     """Strain window, data, model total, and its Dahl and elastic parts on the fitted samples."""
     from constitutive.fit import fitted_stress
+    from constitutive.integrate import reduced_stress
 
     start, end = result.window
     g = loop.gamma[start : end + 1]
     tau_model = fitted_stress(result, loop)
-    elastic = result.law.G_E * g + result.law.G_NL * g**3
+    elastic = reduced_stress(0.0, g, result.law.G_E, result.law.G_NL)
     return g, loop.tau[start : end + 1], tau_model, tau_model - elastic, elastic
 
 

@@ -1,8 +1,8 @@
 """The granular (nonlinear, history-dependent) core in the beam.
 
 - ``core``: the beam with its core law as a ``newmark.Structure`` (internal force, consistent
-  tangent, exact mean stress, energies), a banded Cholesky Newton solver and, for the Dahl-family
-  and linear laws, the whole Newton loop of an energy-consistent step compiled (``kernels``);
+  tangent, exact mean stress, energies), a banded Cholesky Newton solver and the whole Newton loop
+  of a step of either scheme compiled from the law's point kernel (``kernels.make_stepper``);
 - ``equivalent_linear``: amplitude-dependent complex modes (backbone and damping curves);
 - ``transient``: the ``transient`` analysis (free decay, forced, sweep, impulse; checkpoints);
 - ``recorders``: what a transient run writes as it goes, as observers of ``transient.simulate``

@@ -194,10 +194,9 @@ def equivalent_linear_frf(core, f_hz, load, out_op, force: float, tol: float = 1
 
     ``load``: (n,) unit load vector; ``out_op``: sparse (k, n) outputs. Returns (H (n_f, k)
     complex receptance U/F at the outputs, gamma_max (n_f,), iterations (n_f,))."""
-    from beamdamp.nonlinear.equivalent_linear import _ComplexBand
+    from beamdamp.nonlinear.equivalent_linear import shift_solve
 
     law = core.law
-    band = _ComplexBand(core)
     b = np.asarray(load, dtype=complex) * force
     G = np.asarray(law.complex_modulus(np.zeros_like(core.w)), dtype=complex) * np.ones_like(core.w)
     H = np.empty((len(f_hz), out_op.shape[0]), dtype=complex)
@@ -206,7 +205,7 @@ def equivalent_linear_frf(core, f_hz, load, out_op, force: float, tol: float = 1
     for i, f in enumerate(f_hz):
         lam = (2 * math.pi * f) ** 2
         for it in range(1, max_iter + 1):
-            U = band.solve(G, lam, b)
+            U = shift_solve(core, G, lam, b)
             g = np.abs(core.beam.B_core @ U)
             G_new = np.asarray(law.complex_modulus(g), dtype=complex)
             change = np.max(np.abs(G_new - G)) / np.max(np.abs(G_new))

@@ -30,8 +30,8 @@ from scipy.sparse.csgraph import reverse_cuthill_mckee
 
 from beamdamp.newmark import Structure
 from beamdamp.nonlinear import kernels
-from beamdamp.nonlinear.kernels import assemble_band, band_cholesky, band_matvec, band_solve, csr_matvec, mean_stress
-from constitutive.laws import DahlLaw, LawState, LinearElastic, PressureDahlLaw
+from beamdamp.nonlinear.kernels import (NewtonControl, Records, StepOps, StepScheme, StepState, StepWork, assemble_band,
+                                        band_cholesky, band_matvec, band_solve, csr_matvec, make_stepper, mean_stress)
 
 
 _NOT_PD = "Newton matrix not positive definite (banded Cholesky)"
@@ -84,21 +84,37 @@ class CoreBeam:
         self._kfu_key, self._kfu = None, None
         self._mass_lu = None
         self._cache_key, self._cache = None, None
-        self._law_args = self._compiled_law()
-        if self._law_args is not None:            # what the compiled step reads, in its argument order
-            csr = lambda A: (A.indptr, A.indices, A.data)
-            # gamma_q from u in the band ordering: B's rows with their entries in B's own order, so
-            # that the products (and hence the strains) are bit for bit those of ``gamma``; a Dahl
-            # point at a zero increment takes the two-sided tangent, at +-1 ulp a one-sided one
-            B = self.B.sparse
-            B_band = sp.csr_matrix((B.data, self.iperm[B.indices], B.indptr), shape=B.shape)
-            Bt_band = B_band.T.tocsr()
-            Bt_band.sort_indices()
-            band_C = np.zeros((0, self.bw + 1)) if self.band_C is None else self.band_C
-            self._step_ops = (self.band_M, self.band_Kf, band_C, *csr(B_band), *csr(Bt_band),
-                              *self.scatter, np.ascontiguousarray(self.w.ravel()))
-            # its work arrays: factor, constant band part, (c_m, c_c it was built for, factorisation count)
-            self._newton_memory = (np.empty((self._n, self.bw + 1)), np.empty((self._n, self.bw + 1)), np.zeros(3))
+        # the compiled steps: the law's point kernel (None for a law without one: no time stepping)
+        self.kernel = law.kernel() if hasattr(law, "kernel") else None
+        self.stepper = None if self.kernel is None else make_stepper(law)
+        # gamma_q from u in the band ordering: B's rows with their entries in B's own order, so that
+        # the products (and hence the strains) are bit for bit those of ``gamma``; a Dahl point at a
+        # zero increment takes the two-sided tangent, at +-1 ulp a one-sided one
+        csr = lambda A: (A.indptr, A.indices, A.data)
+        B = self.B.sparse
+        B_band = sp.csr_matrix((B.data, self.iperm[B.indices], B.indptr), shape=B.shape)
+        Bt_band = B_band.T.tocsr()
+        Bt_band.sort_indices()
+        band_C = np.zeros((0, self.bw + 1)) if self.band_C is None else self.band_C
+        self._ops = StepOps(self.band_M, self.band_Kf, band_C, *csr(B_band), *csr(Bt_band), *self.scatter,
+                            np.ascontiguousarray(self.w.ravel()))
+        self._work = StepWork(np.empty((self._n, self.bw + 1)), np.empty((self._n, self.bw + 1)), np.zeros(4))
+
+    # ------------------------------------------------------------------ public operators
+    @property
+    def strain_operator(self):
+        """B_core (scipy CSR, n_q x n): core shear strain gamma_q = B_core u at the quadrature points."""
+        return self.B.sparse
+
+    @property
+    def mass_matrix(self):
+        """M (scipy CSR, kg) on the free dofs."""
+        return self.M.sparse
+
+    @property
+    def face_stiffness(self):
+        """K_faces (scipy CSR, N/m) on the free dofs."""
+        return self.Kf.sparse
 
     # ------------------------------------------------------------------ banded machinery
     def _build_band(self) -> None:
@@ -172,12 +188,15 @@ class CoreBeam:
         np.add.at(abt, (Ap.col[keep], self.bw + Ap.row[keep] - Ap.col[keep]), Ap.data[keep])
         return abt
 
-    def band(self, tangent_q, c_m: float = 0.0, c_c: float = 0.0, c_k: float = 1.0) -> np.ndarray:
-        """Band of c_m M + c_c C + c_k K_t(tangent_q) in the RCM ordering."""
+    def band(self, tangent_q, c_m=0.0, c_c: float = 0.0, c_k: float = 1.0) -> np.ndarray:
+        """Band of c_m M + c_c C + c_k K_t(tangent_q), K_t = K_faces + B^T diag(w tangent_q) B, in the
+        RCM ordering (transposed upper storage; complex when tangent_q or c_m is: the
+        equivalent-linear K(G*) - sigma M is ``band(G_q, -sigma)``)."""
         bM, bKf, bC = self._flat
-        out = np.empty(bM.size)
-        assemble_band(bM, bKf, bC, float(c_m), float(c_c) if self.band_C is not None else 0.0, float(c_k),
-                      *self.scatter, np.ascontiguousarray(tangent_q, dtype=float), out)
+        dtype = np.result_type(np.asarray(tangent_q).dtype, np.asarray(c_m).dtype, float)
+        out = np.empty(bM.size, dtype=dtype)
+        assemble_band(bM, bKf, bC, dtype.type(c_m), float(c_c) if self.band_C is not None else 0.0, float(c_k),
+                      *self.scatter, np.ascontiguousarray(tangent_q, dtype=dtype), out)
         return out.reshape(self.band_M.shape)
 
     def solver(self, M, C, tangent_q, c_m: float, c_c: float, c_k: float):
@@ -262,7 +281,7 @@ class CoreBeam:
         if self._cache_key is not state:
             self._cache_key = state
             psi = self._last[1] if self._last[0] is state else self.law.free_energy(state)
-            self._cache = (psi, self.law.update(state, state.gamma, check=False)[0])
+            self._cache = (psi, self.law.stress(state))
         return self._cache
 
     def energy(self, u: np.ndarray, state):
@@ -275,88 +294,86 @@ class CoreBeam:
         return 0.5 * float(u @ Kfu) + float(self.w @ psi), float(self.w @ state.dissipated)
 
     # ------------------------------------------------------------------ compiled step
-    def _compiled_law(self):
-        """(family, parameter vector) of ``kernels.energy_consistent_step``, or None for other laws."""
-        law = self.law
-        if isinstance(law, DahlLaw):
-            return kernels.DAHL, np.array([law.G_E, law.G_NL, law.G_D, law.threshold, law.n_D])
-        if isinstance(law, PressureDahlLaw):
-            return kernels.PRESSURE_DAHL, np.array([law.G_E, law.G_NL, law.G_D, law.n_D, law.mu_D, law.P0,
-                                                    law.R, law.max_threshold_change, law.max_substeps])
-        if isinstance(law, LinearElastic):        # a Dahl element without threshold carries nothing
-            return kernels.DAHL, np.array([law.G, 0.0, 1.0, 0.0, 1.0])
-        return None
+    @staticmethod
+    def _scheme(dt, scheme) -> tuple:
+        """(the stepper's scheme key, StepScheme) of a newmark.Scheme."""
+        kind = "energy-consistent" if scheme.discrete_gradient else "hht"
+        return kind, StepScheme(float(dt), float(scheme.theta), float(scheme.alpha), float(scheme.beta),
+                                float(scheme.gamma))
 
-    def step_mean(self, u_n, v_n, f_ext, f_next, state, dt, theta, rtol, etol, max_iter, reuse_rate,
-                  f_int_norm, M_norm):
-        """``newmark.Structure.step_mean``: one energy-consistent step, Newton loop compiled.
+    def _step_state(self, committed: dict, copy: bool) -> StepState:
+        """The committed Newmark fields (a dict, newmark.Newmark._committed) as a StepState in the
+        band ordering; the core arrays copied when ``copy`` (a run advances them in place)."""
+        p = self.perm
+        gamma, z, diss = self.law.internal_variables(committed["state"])
+        if copy:
+            gamma, z, diss = gamma.copy(), z.copy(), diss.copy()
+        nq = gamma.size
+        vec = lambda k: np.asarray(committed[k], dtype=float)[p]
+        Mv = vec("Mv") if "Mv" in committed else np.zeros(self._n)
+        return StepState(vec("u"), vec("v"), vec("a"), vec("f_int"), vec("f_ext"), Mv,
+                         self._Kfu_of(committed["u"])[p], gamma, z, diss, np.empty(nq), np.empty(nq))
 
-        Same equations and refactorisation rule as Newmark's Python loop around ``internal_mean``
-        and ``solver``; returns (u, v, a, f_mean_internal, trial_state, iterations) or None when
-        Newton fails (the caller halves the step).
+    def step(self, committed: dict, f_next, dt, scheme, control) -> tuple | None:
+        """``newmark.Structure.step``: one Newton-solved step of ``scheme`` (a newmark.Scheme), compiled.
+
+        ``committed``: the Newmark fields (u, v, a, f_int, f_ext, state); ``control``: its
+        tolerances (rtol, etol, max_iter, reuse_rate, M_norm). Returns (u, v, a, f_int, trial_state,
+        iterations), f_int the step's internal force (energy-consistent: its exact mean), or None
+        when Newton fails (the caller halves the step).
         """
         n, nq = self._n, self.w.size
         p, ip = self.perm, self.iperm
-        u, v, a, f, Kfu = (np.empty(n) for _ in range(5))
-        g1, tau_D1, d_diss, psi1 = (np.empty(nq) for _ in range(4))
-        it = kernels.energy_consistent_step(
-            *self._step_ops, *self._law_args, u_n[p], v_n[p], self._Kfu_of(u_n)[p],
-            (0.5 * (f_ext + f_next))[p], *self._core_arrays(state), float(f_int_norm),
-            float(dt), float(theta), float(rtol), float(etol), int(max_iter), float(reuse_rate), float(M_norm),
-            u, v, a, f, g1, tau_D1, d_diss, psi1, Kfu, *self._newton_memory)
+        state = committed["state"]
+        kind, sch = self._scheme(dt, scheme)
+        c = self._step_state(committed, copy=False)
+        out = StepState(*(np.empty(n) for _ in range(7)), np.empty(nq), np.empty_like(c.z), np.empty(nq),
+                        np.empty(nq), np.empty(nq))
+        it = self.stepper.step[kind](self._ops, self._work, self.kernel.params, sch, NewtonControl(**control), c,
+                                     np.ascontiguousarray(np.asarray(f_next, dtype=float)[p]), out)
         if it == kernels.NOT_POSITIVE_DEFINITE:
             raise np.linalg.LinAlgError(_NOT_PD)
         if it < 0:
             return None
         shape = np.shape(state.gamma)
-        trial = LawState(g1.reshape(shape), tau_D1.reshape(shape), state.dissipated + d_diss.reshape(shape))
-        u, Kfu = u[ip], Kfu[ip]
-        self._last = (trial, psi1.reshape(shape), u, Kfu)
-        return u, v[ip], a[ip], f[ip], trial, int(it)
+        trial = self.law.state_from(out.g, out.z, c.diss + out.diss, shape)
+        u, Kfu = out.u[ip], out.Kfu[ip]
+        self._last = (trial, out.psi.reshape(shape), u, Kfu)
+        return u, out.v[ip], out.a[ip], out.f[ip], trial, int(it)
 
-    @staticmethod
-    def _core_arrays(state):
-        """(gamma, tau_D) of a law state as flat float arrays (the compiled kernels' view)."""
-        return (np.ascontiguousarray(state.gamma, dtype=float).ravel(),
-                np.ascontiguousarray(state.tau_D, dtype=float).ravel())
-
-    def run_mean(self, committed: dict, dt, theta, n_steps, forces, point, rtol, etol, max_iter, reuse_rate,
-                 M_norm) -> dict:
-        """``newmark.Structure.run_mean``: up to n_steps energy-consistent steps in one call of
-        ``kernels.energy_consistent_run`` (see ``Newmark.advance``). A step whose Newton iterations
-        fail is left to the caller (``Newmark.step`` halves it or reports the error)."""
+    def run(self, committed: dict, dt, scheme, n_steps, forces, point, control) -> dict:
+        """``newmark.Structure.run``: up to n_steps steps of ``scheme`` in one compiled call (see
+        ``Newmark.advance``); ``committed`` (the Newmark fields and ``acc``, the accounts) is updated
+        in place. A step whose Newton iterations fail is left to the caller (``Newmark.step``
+        halves it or reports the error). Returns the records of the steps done."""
         n = self._n
         p, ip = self.perm, self.iperm
-        state = committed["state"]
-        shape = np.shape(state.gamma)
-        u, v, a, f, f_ext, Mv = (np.asarray(committed[k], dtype=float)[p] for k in ("u", "v", "a", "f_int", "f_ext", "Mv"))
-        Kfu = self._Kfu_of(committed["u"])[p]
-        g, tau_D = (x.copy() for x in self._core_arrays(state))
-        diss = np.array(state.dissipated, dtype=float).ravel()
+        shape = np.shape(committed["state"].gamma)
+        kind, sch = self._scheme(dt, scheme)
+        c = self._step_state(committed, copy=True)
         acc = np.array(committed["acc"], dtype=float)
         forces_band = np.ascontiguousarray(forces[:, p], dtype=float) if forces.shape[0] else np.zeros((0, n))
-        rec = {"u": np.empty((n_steps, n)), "gamma": np.zeros(n_steps), "tau": np.zeros(n_steps),
-               "energy": np.empty((n_steps, acc.size)), "newton": np.zeros(n_steps, dtype=np.int32)}
-        done, _ = kernels.energy_consistent_run(
-            *self._step_ops, *self._law_args, forces_band, float(dt), float(theta), float(rtol), float(etol),
-            int(max_iter), float(reuse_rate), float(M_norm), u, v, a, f, f_ext, Mv, Kfu, g, tau_D, diss, acc,
-            float(committed["dissipated0"]), ip, int(point), rec["u"], rec["gamma"], rec["tau"], rec["energy"],
-            rec["newton"], *self._newton_memory)
+        rec = Records(np.empty((n_steps, n)), np.zeros(n_steps), np.zeros(n_steps), np.empty((n_steps, acc.size)),
+                      np.zeros(n_steps, dtype=np.int32))
+        done, _ = self.stepper.run[kind](self._ops, self._work, self.kernel.params, sch, NewtonControl(**control),
+                                         forces_band, c, acc, float(committed["dissipated0"]), ip, int(point), rec)
         if done:
-            committed.update(u=u[ip], v=v[ip], a=a[ip], f_int=f[ip], f_ext=f_ext[ip], Mv=Mv[ip], acc=acc,
-                             state=LawState(g.reshape(shape), tau_D.reshape(shape), diss.reshape(shape)))
-            self._kfu_key, self._kfu = committed["u"], Kfu[ip]
-        return {k: x[:done] for k, x in rec.items()}
+            committed.update(u=c.u[ip], v=c.v[ip], a=c.a[ip], f_int=c.f[ip], f_ext=c.f_ext[ip], Mv=c.Mv[ip], acc=acc,
+                             state=self.law.state_from(c.g, c.z, c.diss, shape))
+            self._kfu_key, self._kfu = committed["u"], c.Kfu[ip]
+        return {k: x[:done] for k, x in rec._asdict().items()}
 
     @property
     def factorisations(self) -> int:
-        """Newton-matrix factorisations done by the compiled step so far (0 without one)."""
-        return 0 if self._law_args is None else int(self._newton_memory[2][2])
+        """Newton-matrix factorisations done by the compiled steps so far."""
+        return int(self._work.key[3])
 
     def structure(self) -> Structure:
-        """This beam as a ``newmark.Structure`` (banded solver; compiled energy-consistent step
-        for the Dahl-family and linear laws)."""
+        """This beam as a ``newmark.Structure``: the compiled steps of its law's point kernel, and
+        the pieces the Python reference loops of the tests use (internal, internal_mean, solver)."""
+        if self.stepper is None:
+            raise ValueError(f"the core law {type(self.law).__name__} has no point kernel (kernel()): it cannot be "
+                             "integrated in time; use a modal or frequency-response analysis")
         return Structure(M=self.M, C=self.C, internal=self.internal, energy=self.energy,
                          solver=self.solver, mass_solve=self.mass_solve, internal_mean=self.internal_mean,
-                         step_mean=None if self._law_args is None else self.step_mean,
-                         run_mean=None if self._law_args is None else self.run_mean)
+                         step=self.step, run=self.run)

@@ -30,33 +30,25 @@ import math
 import numpy as np
 import scipy.linalg as sla
 
-from beamdamp.nonlinear.kernels import assemble_band, general_band
+from beamdamp.nonlinear.kernels import general_band
 
 
-class _ComplexBand:
-    """K(G*) - sigma M as a general complex band in the RCM ordering of a CoreBeam."""
-
-    def __init__(self, core):
-        self.core = core
-        self.n, self.u = core.band_M.shape[0], core.bw
-        self.abt = np.empty(core.band_M.shape, dtype=complex)
-
-    def solve(self, G_q: np.ndarray, sigma: complex, rhs: np.ndarray) -> np.ndarray:
-        c = self.core
-        # the real kernels' assembly, compiled once more for complex moduli
-        assemble_band(*c._flat, -complex(sigma), 0.0, 1.0, *c.scatter, np.ascontiguousarray(G_q, dtype=complex),
-                      self.abt.reshape(-1))
-        ab = np.empty((2 * self.u + 1, self.n), dtype=complex)
-        general_band(self.abt, ab)
-        x = sla.solve_banded((self.u, self.u), ab, rhs[c.perm], overwrite_ab=True, check_finite=False)
-        return x[c.iperm]
+def shift_solve(core, G_q: np.ndarray, sigma: complex, rhs: np.ndarray) -> np.ndarray:
+    """(K(G*) - sigma M)^-1 rhs, K(G*) = K_faces + B^T diag(w G*_q) B, by a complex banded LU in the
+    RCM ordering of the CoreBeam."""
+    abt = core.band(np.asarray(G_q, dtype=complex), -complex(sigma))
+    u = core.bw
+    ab = np.empty((2 * u + 1, abt.shape[0]), dtype=complex)
+    general_band(abt, ab)
+    x = sla.solve_banded((u, u), ab, rhs[core.perm], overwrite_ab=True, check_finite=False)
+    return x[core.iperm]
 
 
 def _rayleigh(core, G_q, phi):
     """lambda = phi^T K phi / phi^T M phi (unconjugated: stationary for complex symmetric K)."""
-    Bphi = core._B @ phi
-    num = phi @ (core._Kf @ phi) + np.sum(core.w * G_q * Bphi * Bphi)
-    return num / (phi @ (core._M @ phi))
+    Bphi = core.strain_operator @ phi
+    num = phi @ (core.face_stiffness @ phi) + np.sum(core.w * G_q * Bphi * Bphi)
+    return num / (phi @ (core.mass_matrix @ phi))
 
 
 def amplitude_curves(core, amplitudes, modes=(1,), n_modes: int | None = None, tol: float = 1e-9,
@@ -82,11 +74,9 @@ def amplitude_curves(core, amplitudes, modes=(1,), n_modes: int | None = None, t
         raise ValueError(f"modes must be >= 1 (got {modes})")
     beam, law = core.beam, core.law
     n_modes = max(modes) if n_modes is None else n_modes
-    G_small = np.broadcast_to(np.asarray(law.complex_modulus(np.zeros_like(core.w)), dtype=complex),
-                              core.w.shape).copy()
     if start is None:
-        start = solve_modes(beam, G_small, n_modes)
-    band = _ComplexBand(core)
+        start = solve_modes(beam, np.full(core.w.shape, law.G_T), n_modes)
+    B, M = core.strain_operator, core.mass_matrix
     order = np.argsort(A)
     out = []
     for m in modes:
@@ -101,11 +91,11 @@ def amplitude_curves(core, amplitudes, modes=(1,), n_modes: int | None = None, t
                 if abs(w_ref) == 0.0:
                     raise ValueError(f"mode {m} has no transverse deflection; amplitudes cannot be defined")
                 phi_a = phi * (amp / w_ref)
-                gamma_a = np.abs(core._B @ phi_a)
+                gamma_a = np.abs(B @ phi_a)
                 G_q = np.asarray(law.complex_modulus(gamma_a), dtype=complex)
                 lam_old = lam
-                x = band.solve(G_q, lam, core._M @ phi_a)
-                phi = x / math.sqrt(abs(x @ (core._M @ x)))
+                x = shift_solve(core, G_q, lam, M @ phi_a)
+                phi = x / math.sqrt(abs(x @ (M @ x)))
                 lam = _rayleigh(core, G_q, phi)
                 if abs(lam - lam_old) <= tol * abs(lam):
                     break
@@ -143,7 +133,7 @@ def small_amplitude_curves(core, amplitudes, shapes) -> list[list[dict]]:
     out = []
     for phi in np.asarray(shapes).real.T:
         phi = phi / beam.peak_deflection(phi)[1].real
-        strain = np.abs(core._B @ phi)
+        strain = np.abs(core.strain_operator @ phi)
         rows = []
         for amp in A:
             G_q = np.asarray(law.complex_modulus(strain * amp), dtype=complex)

@@ -113,7 +113,7 @@ def linear_error(law, gamma_a) -> dict:
     the core-dominated mode (an upper bound: the faces carry part of the stiffness), loss factor
     the material's G''/G' (the linear model says 0)."""
     G = np.asarray(law.complex_modulus(np.asarray(gamma_a, dtype=float)), dtype=complex)
-    G_T = float(getattr(law, "G_T", np.real(law.complex_modulus(0.0))))
+    G_T = float(law.G_T)
     return {"frequency": float(np.max(np.abs(np.sqrt(np.abs(G) / G_T) - 1.0))),
             "loss_factor_absolute": float(np.max(G.imag / G.real))}
 
@@ -122,7 +122,7 @@ def modulus_change(law, gamma_a) -> float:
     """max |G*(gamma_a)/G_T - 1|: the relative change of the core modulus from its small-amplitude
     limit (the size of the perturbation the ``small-amplitude`` model neglects in the shapes)."""
     G = np.asarray(law.complex_modulus(np.asarray(gamma_a, dtype=float)), dtype=complex)
-    G_T = float(getattr(law, "G_T", np.real(law.complex_modulus(0.0))))
+    G_T = float(law.G_T)
     return float(np.max(np.abs(G / G_T - 1.0)))
 
 

@@ -9,23 +9,24 @@
   symmetric product in that storage;
 - ``mean_stress``: the exact mean stress of each core point over its increment (one pass instead
   of a dozen NumPy temporaries per Newton iteration);
-- ``energy_consistent_step``: one whole Newton-solved step of the energy-consistent scheme for a
-  Dahl-family (or linear) core, calling the law's own point kernels (constitutive.integrate), so a
-  step is one compiled call instead of ~25 calls and ~40 NumPy operations per iteration;
-- ``energy_consistent_run``: many such steps with fixed dt and the energy accounts of
-  ``newmark.Newmark.step``, recording the displacement, one core point and the accounts per step
-  (no Python between steps).
+- ``make_stepper(law)``: the compiled steps of the two schemes (energy-consistent, HHT-alpha),
+  each one whole Newton-solved step calling the law's own point kernel
+  (``constitutive.laws.PointKernel``), and their runs: many steps with fixed dt and the energy
+  accounts of ``newmark.Newmark.step`` (no Python between steps). Built once per law kind.
 """
 
 from __future__ import annotations
 
+import hashlib
+import inspect
 import math
+import types
+from typing import Any, NamedTuple
 
 import numpy as np
 from numba import njit, uint64
 
 from beamdamp.newmark import ENERGY_FIELDS, _INERTIA_ROUNDOFF, _ROUNDOFF
-from constitutive.integrate import _dahl_point, _pressure_dahl_point, _pressure_point_substeps
 
 
 @njit(cache=True)
@@ -202,36 +203,105 @@ def general_band(abt, ab):
 
 
 # ---------------------------------------------------------------------------------------------
-# the energy-consistent scheme in compiled code: one step with its Newton loop, and a run of many
-# fixed steps with the energy accounts.  Same equations and refactorisation rule as newmark's
-# Python loop around CoreBeam.internal_mean (the first iteration of a step, then whenever a
-# correction reduced the residual by less than reuse_rate); tests/granular/test_kernels.py checks
-# they agree.  A factor is never carried from one step to the next: a resumed run must repeat an
-# uninterrupted one bit for bit.  All dof vectors here are in the band's (RCM) ordering.
-DAHL, PRESSURE_DAHL = 0, 1
+# the time-stepping schemes in compiled code: one step with its Newton loop per scheme, and a run of
+# many fixed steps with the energy accounts.  Same equations and refactorisation rule as the Python
+# reference loops (tests/granular/reference_newmark.py; the first iteration of a step, then
+# whenever a correction reduced the residual by less than reuse_rate), which the tests check they
+# agree with.  A factor is never carried from one step to the next: a resumed run must repeat an
+# uninterrupted one bit for bit.  All dof vectors here are in the band's (RCM) ordering.  The
+# templates below are plain functions: ``make_stepper`` compiles them once per law kind with the
+# law's point kernel bound to the global name ``point`` (and the step to ``step`` in a run).
 NOT_CONVERGED, NOT_POSITIVE_DEFINITE = -1, -2        # the step's failure codes
-# law parameter vectors ``lp``:  DAHL: (G_E, G_NL, G_D, c = mu_D P, n_D)
-#                                PRESSURE_DAHL: (G_E, G_NL, G_D, n_D, mu_D, P0, R, max_change, max_substeps)
 # below this relative increment the trapezoid replaces the mean-stress quotient (exact to O(dg^2)
-# there, while the difference quotient is noisy); CoreBeam.internal_mean uses it too
+# there, while the difference quotient is noisy)
 MEAN_REL = 1e-5
 
 
-@njit(cache=True, inline="always")
-def _core_point(family, lp, g0, tau_D0, g1):
-    """(tau_D1, tangent_D, D) of one core point over g0 -> g1, by the law's own point kernel."""
-    if family == DAHL:
-        return _dahl_point(g0, tau_D0, g1, lp[3], lp[2], lp[4])
-    m = _pressure_point_substeps(g0, g1, lp[5], lp[6], lp[7], int(lp[8]))
-    return _pressure_dahl_point(g0, tau_D0, g1, lp[2], lp[4], lp[5], lp[6], lp[3], m)
+class StepOps(NamedTuple):
+    """The structure of a CoreBeam as the compiled steps read it (band ordering).
+
+    Band matrices (n, u + 1) of M, K_faces, C (``band_C`` with 0 rows when there is none); B_core
+    and B_core^T in CSR (``B_*``, ``Bt_*``: indptr, indices, data); the core's band scatter groups
+    ``S_*`` (``add_core_band``); core weights ``w`` (m^2 per point, so that sum w psi is J)."""
+
+    band_M: Any
+    band_Kf: Any
+    band_C: Any
+    B_p: Any
+    B_i: Any
+    B_x: Any
+    Bt_p: Any
+    Bt_i: Any
+    Bt_x: Any
+    S_g: Any
+    S_e: Any
+    S_c: Any
+    S_i: Any
+    S_x: Any
+    w: Any
 
 
-@njit(cache=True, inline="always")
-def _stress_free_energy(tau_D, g, G_E, G_NL, G_D):
-    """(tau, psi) of a Dahl-family point: tau = tau_D + G_E g + G_NL g^3,
-    psi = tau_D^2 / (2 G_D) + G_E g^2 / 2 + G_NL g^4 / 4 (the laws' free energy)."""
-    return (tau_D + (G_E + G_NL * g * g) * g,
-            tau_D * tau_D * (0.5 / G_D) + g * g * (0.5 * G_E + 0.25 * G_NL * g * g))
+class StepScheme(NamedTuple):
+    """Time step dt (s) and scheme parameters: theta (energy-consistent), alpha, beta, gamma (HHT)."""
+
+    dt: float
+    theta: float
+    alpha: float
+    beta: float
+    gamma: float
+
+
+class NewtonControl(NamedTuple):
+    """Newton tolerances: rtol, etol, max_iter (int), reuse_rate (newmark.Newmark), M_norm (a bound
+    of ||M||_2, scales the inertia round-off floor)."""
+
+    rtol: float
+    etol: float
+    max_iter: int
+    reuse_rate: float
+    M_norm: float
+
+
+class StepState(NamedTuple):
+    """A committed (or trial) step, arrays: u, v, a (n,); f (n,): the internal force of the step
+    (energy-consistent: its exact mean; HHT: f_int(u)); f_ext (n,) the external force at its end;
+    Mv, Kfu (n,): M v and K_faces u; core points g (nq,), z (nq, n_internal), diss (nq,): strain,
+    internal variables and accumulated (trial: this step's) dissipation density; psi, tau (nq,)
+    the free energy density and stress (written by a step)."""
+
+    u: Any
+    v: Any
+    a: Any
+    f: Any
+    f_ext: Any
+    Mv: Any
+    Kfu: Any
+    g: Any
+    z: Any
+    diss: Any
+    psi: Any
+    tau: Any
+
+
+class StepWork(NamedTuple):
+    """Work arrays kept between calls: ``factor`` (n, u + 1) the Cholesky factor; ``base`` (n, u + 1)
+    the constant part of the Newton matrix, rebuilt when its coefficients change; ``key`` (4,): the
+    (c_m, c_c, c_k) it was built for and the number of factorisations so far (diagnostics)."""
+
+    factor: Any
+    base: Any
+    key: Any
+
+
+class Records(NamedTuple):
+    """Per-step records of a run: u (m, n) in the original ordering, gamma and tau (m,) of one core
+    point, energy (m, 6) the accounts (newmark.Energy's fields), newton (m,) iterations."""
+
+    u: Any
+    gamma: Any
+    tau: Any
+    energy: Any
+    newton: Any
 
 
 @njit(cache=True)
@@ -240,110 +310,203 @@ def _norm(x):
 
 
 @njit(cache=True)
-def energy_consistent_step(band_M, band_Kf, band_C, B_p, B_i, B_x, Bt_p, Bt_i, Bt_x, S_g, S_e, S_c, S_i, S_x, w,
-                           family, lp, u_n, v_n, Kfu_n, f_mean, g0, tau_D0, f_int_n_norm,
-                           dt, theta, rtol, etol, max_iter, reuse_rate, M_norm,
-                           u, v, a, f, g1, tau_D1, d_diss, psi1, Kfu, factor, base, key):
-    """One Newton-solved step of ``newmark.energy_consistent(theta)`` for a CoreBeam.
+def _constant_part(ops, work, c_m, c_c, c_k):
+    """work.base = c_m M + c_c C + c_k K_faces (band), rebuilt only when (c_m, c_c, c_k) change."""
+    key = work.key
+    if key[0] != c_m or key[1] != c_c or key[2] != c_k:
+        assemble_band(ops.band_M.reshape(-1), ops.band_Kf.reshape(-1), ops.band_C.reshape(-1), c_m, c_c, c_k,
+                      ops.S_g, ops.S_e, ops.S_c, ops.S_i, ops.S_x, np.zeros(ops.w.size), work.base.reshape(-1))
+        key[0], key[1], key[2] = c_m, c_c, c_k
 
-    Band matrices (n, u + 1) of M, K_faces and C (``band_C`` with 0 rows when there is none), B_core
-    and B_core^T in CSR (columns resp. rows in the band ordering), the core's band scatter groups
-    ``S_*`` (``add_core_band``), core weights ``w`` and law (``family``, ``lp``, see above); the
-    committed step (u_n, v_n, K_faces u_n, the core strains g0 and Dahl stresses tau_D0) and the
-    mean external force.
 
+@njit(cache=True)
+def _factorise(ops, work, c_k, tangent):
+    """work.factor = Cholesky of base + c_k B^T diag(w tangent) B; False if not positive definite."""
+    flat = work.factor.reshape(-1)
+    flat[:] = work.base.reshape(-1)
+    add_core_band(ops.S_g, ops.S_e, ops.S_c, ops.S_i, ops.S_x, c_k, tangent, flat)
+    if band_cholesky(work.factor) != 0:
+        return False
+    work.key[3] += 1.0
+    return True
+
+
+@njit(cache=True, inline="always")
+def _converged(it, rnorm, scale, floor, nt, du, r, energy0):
+    """Newton's stopping rule: the residual at its round-off floor, or below rtol with the energy
+    norm |du . r| below etol of the first correction's (before the first correction the residual
+    alone decides)."""
+    return rnorm <= _ROUNDOFF * scale + floor or (
+        rnorm <= nt.rtol * scale and (it == 1 or abs(np.dot(du, r)) <= nt.etol * energy0))
+
+
+@njit(cache=True, inline="always")
+def _correct(ops, work, it, rnorm, r_prev, nt, c_k, tangent, r, du, x):
+    """du = J^-1 r and x += du, J = base + c_k B^T diag(w tangent) B factorised at the first
+    iteration and whenever the last correction reduced the residual by less than reuse_rate (a
+    chord step in between); False if J is not positive definite."""
+    if it == 1 or rnorm > nt.reuse_rate * r_prev:
+        if not _factorise(ops, work, c_k, tangent):
+            return False
+    du[:] = r
+    band_solve(work.factor, du)
+    for i in range(x.size):
+        x[i] += du[i]
+    return True
+
+
+def energy_consistent_step_template(ops, work, p, sch, nt, c, f_next, out):
+    """One Newton-solved step of ``newmark.energy_consistent(theta)`` for a CoreBeam (compiled by
+    ``make_stepper`` with the law's point kernel as ``point``).
+
+    ``ops`` StepOps, ``work`` StepWork, ``p`` the law's parameter record, ``sch`` StepScheme, ``nt``
+    NewtonControl, ``c`` the committed StepState, ``f_next`` the external force at the step's end.
     The kinematics are linear in the correction delta to the predictor u_n + dt v_n, so the
     residual is r = b - A delta - B^T (w tau_mean) with A = c_m M + c_c C + K_faces/2 (the constant
-    part of the Newton matrix) and b fixed over the step: one band product per iteration instead
-    of three sparse ones. The relative tolerance refers to max(|f_mean|, |f_int| of the last
-    step), as in newmark's loop.
-
-    Writes the accepted trial into u, v, a, f (mean internal force), g1, tau_D1, d_diss (this
-    step's dissipation density), psi1 (free energy density), Kfu (K_faces u). Returns the Newton
-    iterations (>= 0), NOT_CONVERGED if Newton did not converge in max_iter or met a non-finite
-    residual, NOT_POSITIVE_DEFINITE if a Newton matrix is not positive definite.
-    Work arrays kept between calls: ``factor`` (n, u + 1), the Cholesky factor; ``base`` (n, u + 1),
-    A, rebuilt when the time step or theta changes; ``key`` (3,): the (c_m, c_c) it was built for
-    (c_m = 0: none) and the number of factorisations so far (a counter for diagnostics).
+    part of the Newton matrix) and b fixed over the step: one band product per iteration. The
+    relative tolerance refers to max(|f_mean|, |f| of the last step).
+    Core: tau_mean,q = (Delta psi_q + D_q) / Delta gamma_q, the exact mean of the law's stress over
+    the increment, with d tau_mean/d gamma = (tau_1 - tau_mean)/Delta gamma >= 0 (``mean_stress``).
+    Writes the accepted trial into ``out`` (f: the mean internal force; diss: this step's
+    dissipation density). Returns the Newton iterations (>= 0), NOT_CONVERGED (no convergence in
+    max_iter, or a non-finite residual) or NOT_POSITIVE_DEFINITE.
     """
-    n, nq = u_n.size, w.size
-    G_E, G_NL, G_D = lp[0], lp[1], lp[2]
-    has_C = band_C.shape[0] > 0
-    c_v = 1.0 / (dt * (0.5 + theta))
+    u_n, v_n, Kfu_n, g0, z0 = c.u, c.v, c.Kfu, c.g, c.z
+    n, nq = u_n.size, ops.w.size
+    dt, w = sch.dt, ops.w
+    has_C = ops.band_C.shape[0] > 0
+    c_v = 1.0 / (dt * (0.5 + sch.theta))
     c_m, c_c = c_v / dt, (0.5 * c_v if has_C else 0.0)
-    base_flat, factor_flat = base.reshape(-1), factor.reshape(-1)
-    if key[0] != c_m or key[1] != c_c:     # a new time step: a new constant part
-        assemble_band(band_M.reshape(-1), band_Kf.reshape(-1), band_C.reshape(-1), c_m, c_c, 0.5,
-                      S_g, S_e, S_c, S_i, S_x, np.zeros(nq), base_flat)
-        key[0], key[1] = c_m, c_c
-    tau0, psi0 = np.empty(nq), np.empty(nq)
-    for q in range(nq):
-        tau0[q], psi0[q] = _stress_free_energy(tau_D0[q], g0[q], G_E, G_NL, G_D)
-    # the unknown is the correction delta to the predictor u_n + dt v_n (as in newmark's loop):
+    _constant_part(ops, work, c_m, c_c, 0.5)
+    tau0, psi0, zs = np.empty(nq), np.empty(nq), np.empty_like(z0)
+    for q in range(nq):                                     # the committed stress and free energy
+        tau0[q], _, psi0[q], _ = point(p, q, g0[q], g0[q], z0, zs)
     # v = v_n + c_v delta, a = c_m delta, and the residual f_mean - M a - f_mean,int - C (v + v_n)/2
     # is r = b - A delta - B^T (w tau_mean) with b = f_mean - K_faces (u_n + dt v_n / 2) - C v_n
-    u_pred, b, Ad = np.empty(n), np.empty(n), np.empty(n)
-    band_matvec(band_Kf, v_n, Ad)                           # Ad as scratch for K_faces v_n
+    f_mean, u_pred, b, Ad = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    band_matvec(ops.band_Kf, v_n, Ad)                       # Ad as scratch for K_faces v_n
     for i in range(n):
+        f_mean[i] = 0.5 * (c.f_ext[i] + f_next[i])
         u_pred[i] = u_n[i] + dt * v_n[i]
         b[i] = f_mean[i] - Kfu_n[i] - 0.5 * dt * Ad[i]
     if has_C:
-        band_matvec(band_C, v_n, Ad)
+        band_matvec(ops.band_C, v_n, Ad)
         for i in range(n):
             b[i] -= Ad[i]
     delta = np.zeros(n)
     Btau, r, du = np.empty(n), np.empty(n), np.empty(n)
     tau_w, tan2 = np.empty(nq), np.empty(nq)
-    floor = c_m * M_norm * (2.0 * dt * _norm(v_n)) * _INERTIA_ROUNDOFF     # as newmark's loop
-    scale = max(_norm(f_mean), f_int_n_norm, 1e-300)
+    u, g1 = out.u, out.g
+    floor = c_m * nt.M_norm * (2.0 * dt * _norm(v_n)) * _INERTIA_ROUNDOFF
+    scale = max(_norm(f_mean), _norm(c.f), 1e-300)
     energy0 = 0.0
     r_prev = 0.0
-    for it in range(1, max_iter + 1):
+    for it in range(1, nt.max_iter + 1):
         for i in range(n):
             u[i] = u_pred[i] + delta[i]
-        csr_matvec(B_p, B_i, B_x, u, g1)
+        csr_matvec(ops.B_p, ops.B_i, ops.B_x, u, g1)
         for q in range(nq):
             g = g1[q]
-            td, t, d = _core_point(family, lp, g0[q], tau_D0[q], g)
-            tau_D1[q], d_diss[q] = td, d
-            tau1, psi1[q] = _stress_free_energy(td, g, G_E, G_NL, G_D)
-            tm, tan_m = _mean_point(g0[q], g, tau0[q], tau1, t + G_E + 3.0 * G_NL * g * g, psi0[q], psi1[q], d,
-                                    MEAN_REL)
+            tau1, t1, psi1, d = point(p, q, g0[q], g, z0, out.z)
+            out.tau[q], out.psi[q], out.diss[q] = tau1, psi1, d
+            tm, tan_m = _mean_point(g0[q], g, tau0[q], tau1, t1, psi0[q], psi1, d, MEAN_REL)
             tan2[q] = 2.0 * tan_m
             tau_w[q] = w[q] * tm
-        csr_matvec(Bt_p, Bt_i, Bt_x, tau_w, Btau)
+        csr_matvec(ops.Bt_p, ops.Bt_i, ops.Bt_x, tau_w, Btau)
         if it == 1:                                         # delta = 0
             for i in range(n):
                 r[i] = b[i] - Btau[i]
         else:
-            band_matvec(base, delta, Ad)
+            band_matvec(work.base, delta, Ad)
             for i in range(n):
                 r[i] = b[i] - Ad[i] - Btau[i]
         rnorm = _norm(r)
         if not math.isfinite(rnorm):
             return NOT_CONVERGED
-        if rnorm <= _ROUNDOFF * scale + floor or (
-                rnorm <= rtol * scale and (it == 1 or abs(np.dot(du, r)) <= etol * energy0)):
+        if _converged(it, rnorm, scale, floor, nt, du, r, energy0):
             for i in range(n):
-                v[i] = v_n[i] + c_v * delta[i]
-                a[i] = c_m * delta[i]
-            band_matvec(band_Kf, u, Kfu)
+                out.v[i] = v_n[i] + c_v * delta[i]
+                out.a[i] = c_m * delta[i]
+            band_matvec(ops.band_Kf, u, out.Kfu)
             for i in range(n):
-                f[i] = 0.5 * (Kfu_n[i] + Kfu[i]) + Btau[i]
+                out.f[i] = 0.5 * (Kfu_n[i] + out.Kfu[i]) + Btau[i]
             return it - 1
-        if it == 1 or rnorm > reuse_rate * r_prev:      # the Newton matrix at the current tangent
-            factor_flat[:] = base_flat
-            add_core_band(S_g, S_e, S_c, S_i, S_x, 0.5, tan2, factor_flat)
-            if band_cholesky(factor) != 0:
-                return NOT_POSITIVE_DEFINITE
-            key[2] += 1.0
+        if not _correct(ops, work, it, rnorm, r_prev, nt, 0.5, tan2, r, du, delta):
+            return NOT_POSITIVE_DEFINITE
         r_prev = rnorm
-        du[:] = r
-        band_solve(factor, du)
         if it == 1:
             energy0 = abs(np.dot(du, r))
+    return NOT_CONVERGED
+
+
+def hht_step_template(ops, work, p, sch, nt, c, f_next, out):
+    """One Newton-solved step of ``newmark.hht(alpha)`` (average acceleration at alpha = 0) for a
+    CoreBeam (compiled by ``make_stepper`` with the law's point kernel as ``point``).
+
+    Arguments and returns as ``energy_consistent_step_template``; ``out.f`` is f_int(u). Residual
+    r = (1 + alpha) f_next - alpha f_ext,n - M a - (1 + alpha)(f_int(u) + C v) + alpha (f_n + C v_n),
+    unknown the increment u - u_n (constant-velocity predictor dt v_n), Newton matrix
+    c_m M + c_c C + (1 + alpha) K_t with c_m = 1/(beta dt^2), c_c = (1 + alpha) gamma/(beta dt);
+    tolerance relative to the largest of |M a|, |f_int|, |f_alpha|, |f_n|.
+    """
+    u_n, v_n, a_n, g0, z0 = c.u, c.v, c.a, c.g, c.z
+    n, nq = u_n.size, ops.w.size
+    dt, al, be, ga, w = sch.dt, sch.alpha, sch.beta, sch.gamma, ops.w
+    has_C = ops.band_C.shape[0] > 0
+    c_m = 1.0 / (be * dt * dt)
+    c_c = (1.0 + al) * ga / (be * dt) if has_C else 0.0
+    c_k = 1.0 + al
+    _constant_part(ops, work, c_m, c_c, c_k)
+    f_alpha, hist, step_u, tmp = np.empty(n), np.zeros(n), np.empty(n), np.zeros(n)
+    for i in range(n):
+        f_alpha[i] = (1.0 + al) * f_next[i] - al * c.f_ext[i]
+    if al != 0.0:
+        if has_C:
+            band_matvec(ops.band_C, v_n, tmp)
         for i in range(n):
-            delta[i] += du[i]
+            hist[i] = -al * (c.f[i] + tmp[i])
+    for i in range(n):
+        step_u[i] = dt * v_n[i]
+        tmp[i] = abs(step_u[i]) + dt * abs(v_n[i])
+    Ma, Cv, Btau, r, du = np.empty(n), np.zeros(n), np.empty(n), np.empty(n), np.empty(n)
+    band_matvec(ops.band_M, tmp, Ma)
+    # round-off of the inertia term c_m M (du - dt v_n), the usual limit at small dt
+    inertia_floor = c_m * _norm(Ma) * _INERTIA_ROUNDOFF
+    f_n_norm, f_alpha_norm = _norm(c.f), _norm(f_alpha)
+    tau_w, tangent = np.empty(nq), np.empty(nq)
+    u, v, a, g1, f = out.u, out.v, out.a, out.g, out.f
+    energy0 = 0.0
+    r_prev = 0.0
+    for it in range(1, nt.max_iter + 1):
+        for i in range(n):
+            u[i] = u_n[i] + step_u[i]
+            a[i] = c_m * (step_u[i] - dt * v_n[i]) - (0.5 / be - 1.0) * a_n[i]
+            v[i] = v_n[i] + dt * ((1.0 - ga) * a_n[i] + ga * a[i])
+        csr_matvec(ops.B_p, ops.B_i, ops.B_x, u, g1)
+        for q in range(nq):
+            tau1, t1, psi1, d = point(p, q, g0[q], g1[q], z0, out.z)
+            out.tau[q], out.psi[q], out.diss[q] = tau1, psi1, d
+            tangent[q] = t1
+            tau_w[q] = w[q] * tau1
+        csr_matvec(ops.Bt_p, ops.Bt_i, ops.Bt_x, tau_w, Btau)
+        band_matvec(ops.band_Kf, u, out.Kfu)
+        band_matvec(ops.band_M, a, Ma)
+        if has_C:
+            band_matvec(ops.band_C, v, Cv)
+        for i in range(n):
+            f[i] = out.Kfu[i] + Btau[i]
+            r[i] = f_alpha[i] - Ma[i] - (1.0 + al) * (f[i] + Cv[i]) - hist[i]
+        rnorm = _norm(r)
+        if not math.isfinite(rnorm):
+            return NOT_CONVERGED
+        scale = max(_norm(Ma), _norm(f), f_alpha_norm, f_n_norm, 1e-300)
+        if _converged(it, rnorm, scale, inertia_floor, nt, du, r, energy0):
+            return it - 1
+        if not _correct(ops, work, it, rnorm, r_prev, nt, c_k, tangent, r, du, step_u):
+            return NOT_POSITIVE_DEFINITE
+        r_prev = rnorm
+        if it == 1:
+            energy0 = abs(np.dot(du, r))
     return NOT_CONVERGED
 
 
@@ -352,75 +515,133 @@ WORK_IN, KINETIC, ELASTIC, DISSIPATED, VISCOUS, ALGORITHMIC = (
     ENERGY_FIELDS.index(k) for k in ("work_in", "kinetic", "elastic", "dissipated", "viscous", "algorithmic"))
 
 
-@njit(cache=True)
-def energy_consistent_run(band_M, band_Kf, band_C, B_p, B_i, B_x, Bt_p, Bt_i, Bt_x, S_g, S_e, S_c, S_i, S_x, w,
-                          family, lp, forces, dt, theta, rtol, etol, max_iter, reuse_rate, M_norm,
-                          u, v, a, f, f_ext, Mv, Kfu, g, tau_D, diss, acc, dissipated0, iperm, point,
-                          u_rec, g_rec, tau_rec, acc_rec, newton_rec, factor, base, key):
-    """Up to m = newton_rec.size steps of ``energy_consistent_step`` with fixed dt, as Newmark.step.
+def run_template(ops, work, p, sch, nt, forces, c, acc, dissipated0, iperm, point_q, rec):
+    """Up to m = rec.newton.size steps of the bound ``step`` with fixed dt, as Newmark.step.
 
     ``forces`` (m, n): the external force at the end of each step (0 rows: no force). The committed
-    state (u, v, a, f mean internal force, f_ext, M v, K_faces u, core g, tau_D and accumulated
-    dissipation density ``diss``; band ordering) and the accounts ``acc`` (newmark.Energy's fields;
-    dissipated = w . diss - dissipated0) are advanced in place. After each step k: u_rec[k] = u in
-    the original ordering (u[iperm]), g_rec[k], tau_rec[k] = strain and stress of core point
-    ``point`` (if >= 0), acc_rec[k] = acc, newton_rec[k] = iterations.
+    StepState ``c`` (band ordering; c.diss accumulated) and the accounts ``acc`` (newmark.Energy's
+    fields; dissipated = w . diss - dissipated0; algorithmic += theta dv.M dv, 0 for HHT) are
+    advanced in place. After each step k: rec.u[k] = u in the original ordering (u[iperm]),
+    rec.gamma[k], rec.tau[k] = strain and stress of core point ``point_q`` (if >= 0),
+    rec.energy[k] = acc, rec.newton[k] = iterations.
     Returns (steps done, 0) or, when step k failed, (k, its failure code) with the state of step k.
     """
-    n, nq, m = u.size, w.size, newton_rec.size
-    has_C, has_f = band_C.shape[0] > 0, forces.shape[0] > 0
-    G_E, G_NL = lp[0], lp[1]
-    u1, v1, a1, f1, Kfu1 = np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n)
-    f_mean, Mv1, vm = np.empty(n), np.empty(n), np.empty(n)
-    g1, tau_D1, d_diss, psi1 = np.empty(nq), np.empty(nq), np.empty(nq), np.empty(nq)
-    f_next = np.zeros(n)
+    n, nq, m = c.u.size, ops.w.size, rec.newton.size
+    has_C, has_f = ops.band_C.shape[0] > 0, forces.shape[0] > 0
+    w = ops.w
+    t = StepState(np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n),
+                  np.empty(nq), np.empty_like(c.z), np.empty(nq), np.empty(nq), np.empty(nq))
+    f_next, vm, Cvm = np.zeros(n), np.empty(n), np.empty(n)
     for k in range(m):
         if has_f:
             f_next[:] = forces[k]
-        for i in range(n):
-            f_mean[i] = 0.5 * (f_ext[i] + f_next[i])
-        it = energy_consistent_step(band_M, band_Kf, band_C, B_p, B_i, B_x, Bt_p, Bt_i, Bt_x, S_g, S_e, S_c, S_i, S_x, w,
-                                    family, lp, u, v, Kfu, f_mean, g, tau_D, _norm(f),
-                                    dt, theta, rtol, etol, max_iter, reuse_rate, M_norm,
-                                    u1, v1, a1, f1, g1, tau_D1, d_diss, psi1, Kfu1, factor, base, key)
+        it = step(ops, work, p, sch, nt, c, f_next, t)
         if it < 0:
             return k, it
         # energy accounts, as Newmark.step
-        work, visc, alg = 0.0, 0.0, 0.0
+        work_in, visc, alg = 0.0, 0.0, 0.0
         for i in range(n):
-            work += (u1[i] - u[i]) * f_mean[i]
+            work_in += (t.u[i] - c.u[i]) * (0.5 * (c.f_ext[i] + f_next[i]))
         if has_C:
             for i in range(n):
-                vm[i] = 0.5 * (v[i] + v1[i])
-            band_matvec(band_C, vm, Mv1)           # Mv1 as scratch for C (v + v1)/2
+                vm[i] = 0.5 * (c.v[i] + t.v[i])
+            band_matvec(ops.band_C, vm, Cvm)
             for i in range(n):
-                visc += (u1[i] - u[i]) * Mv1[i]
-        band_matvec(band_M, v1, Mv1)
-        if theta != 0.0:
+                visc += (t.u[i] - c.u[i]) * Cvm[i]
+        band_matvec(ops.band_M, t.v, t.Mv)
+        if sch.theta != 0.0:
             for i in range(n):
-                alg += (v1[i] - v[i]) * (Mv1[i] - Mv[i])
+                alg += (t.v[i] - c.v[i]) * (t.Mv[i] - c.Mv[i])
         kin, el, dis = 0.0, 0.0, 0.0
         for i in range(n):
-            kin += v1[i] * Mv1[i]
-            el += u1[i] * Kfu1[i]
+            kin += t.v[i] * t.Mv[i]
+            el += t.u[i] * t.Kfu[i]
         for q in range(nq):
-            diss[q] += d_diss[q]
-            el += 2.0 * w[q] * psi1[q]
-            dis += w[q] * diss[q]
-        acc[WORK_IN] += work
+            c.diss[q] += t.diss[q]
+            el += 2.0 * w[q] * t.psi[q]
+            dis += w[q] * c.diss[q]
+        acc[WORK_IN] += work_in
         acc[VISCOUS] += visc
-        acc[ALGORITHMIC] += theta * alg
+        acc[ALGORITHMIC] += sch.theta * alg
         acc[KINETIC], acc[ELASTIC], acc[DISSIPATED] = 0.5 * kin, 0.5 * el, dis - dissipated0
         # commit
         for i in range(n):
-            u[i], v[i], a[i], f[i], f_ext[i], Mv[i], Kfu[i] = u1[i], v1[i], a1[i], f1[i], f_next[i], Mv1[i], Kfu1[i]
-        for q in range(nq):
-            g[q], tau_D[q] = g1[q], tau_D1[q]
+            c.u[i], c.v[i], c.a[i], c.f[i] = t.u[i], t.v[i], t.a[i], t.f[i]
+            c.f_ext[i], c.Mv[i], c.Kfu[i] = f_next[i], t.Mv[i], t.Kfu[i]
+        c.g[:] = t.g
+        c.z[:, :] = t.z
+        c.psi[:] = t.psi
+        c.tau[:] = t.tau
         for i in range(n):
-            u_rec[k, i] = u1[uint64(iperm[i])]
-        if point >= 0:
-            g_rec[k] = g1[point]
-            tau_rec[k] = _stress_free_energy(tau_D1[point], g1[point], G_E, G_NL, lp[2])[0]
-        acc_rec[k, :] = acc
-        newton_rec[k] = it
+            rec.u[k, i] = t.u[uint64(iperm[i])]
+        if point_q >= 0:
+            rec.gamma[k] = t.g[point_q]
+            rec.tau[k] = t.tau[point_q]
+        rec.energy[k, :] = acc
+        rec.newton[k] = it
     return m, 0
+
+
+# ---------------------------------------------------------------------------------------------
+# one compiled stepper per law kind
+class Stepper(NamedTuple):
+    """The compiled steps and runs of one law kind: ``step[scheme]`` and ``run[scheme]`` for scheme
+    in ("energy-consistent", "hht") (signatures of the templates above)."""
+
+    name: str
+    step: dict
+    run: dict
+
+
+_STEPPERS: dict = {}
+_TEMPLATES = {"energy-consistent": ("energy_consistent", energy_consistent_step_template),
+              "hht": ("hht", hht_step_template)}
+
+
+def _kernel_sources(fn) -> str:
+    """Digest of the source files of a point kernel and of the modules and kernels it calls: part of
+    the compiled steppers' names, so that an edited law compiles afresh instead of loading a stale
+    cache (Numba checks only the file of the function it compiles)."""
+    py = getattr(fn, "py_func", fn)
+    files = {inspect.getfile(py)}
+    for name in py.__code__.co_names:
+        obj = py.__globals__.get(name)
+        if isinstance(obj, types.ModuleType) and getattr(obj, "__file__", None):
+            files.add(obj.__file__)
+        elif hasattr(obj, "py_func"):
+            files.add(inspect.getfile(obj.py_func))
+    h = hashlib.sha1()
+    for f in sorted(files):
+        with open(f, "rb") as handle:
+            h.update(handle.read())
+    return h.hexdigest()[:10]
+
+
+def _bind(template, name: str, **bound):
+    """``template`` compiled (njit, cache=True) with ``bound`` as its globals, under the name
+    ``name`` (its cache file's name: one per law kind and kernel source)."""
+    g = dict(template.__globals__)
+    g.update(bound)
+    fn = types.FunctionType(template.__code__, g, name, template.__defaults__)
+    fn.__qualname__ = name
+    fn.__doc__ = template.__doc__
+    return njit(cache=True)(fn)
+
+
+def make_stepper(law) -> Stepper:
+    """The compiled steps and runs (both schemes) for ``law``'s point kernel (``law.kernel()``,
+    constitutive.laws.PointKernel), built once per law kind and kernel source in a process and
+    compiled on first use (then cached on disk by Numba).
+
+    Example: ``make_stepper(DahlLaw(2e6, 8e6, 0.25, 3e4)).run["energy-consistent"]``.
+    """
+    kernel = law.kernel()
+    key = (kernel.name, kernel.point)
+    if key not in _STEPPERS:
+        tag = f"{kernel.name.replace('-', '_')}-{_kernel_sources(kernel.point)}"
+        steps, runs = {}, {}
+        for scheme, (stem, template) in _TEMPLATES.items():
+            steps[scheme] = _bind(template, f"{stem}_step-{tag}", point=kernel.point)
+            runs[scheme] = _bind(run_template, f"{stem}_run-{tag}", step=steps[scheme])
+        _STEPPERS[key] = Stepper(kernel.name, steps, runs)
+    return _STEPPERS[key]

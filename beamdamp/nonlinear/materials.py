@@ -36,15 +36,10 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-from beamdamp.materials import Material, register_law_model
+from beamdamp.materials import Material, describe_law, register_law_model
 from beamdamp.scene import Key, at_least, in_range, nonnegative, one_of, positive, register_material_model
 
 LAW_KEYS = ("G_E", "G_D", "mu_D", "P", "n_D", "G_NL")
-
-
-def law_parameters(law) -> dict:
-    """The law's parameters as plain floats (for summary.json)."""
-    return {k: float(getattr(law, k)) for k in LAW_KEYS if hasattr(law, k)}
 
 
 def _pressure_check(value) -> str | None:
@@ -67,7 +62,7 @@ def build_dahl(params: dict, path: str, base_dir=None) -> Material:
         law = DahlLaw(**{k: params[k] for k in LAW_KEYS})
     except ValueError as error:
         raise ValueError(f"{path}: {error}") from None
-    return Material("dahl", law, params["density"], None, {**params, "law": law_parameters(law)})
+    return Material("dahl", law, params["density"], None, {**params, "law": describe_law(law)})
 
 
 def build_file(params: dict, path: str, base_dir=None) -> Material:
@@ -96,7 +91,7 @@ def build_file(params: dict, path: str, base_dir=None) -> Material:
     P_used = P if P is not None else getattr(law, "P", None)
     warnings = validity_warnings(validity, None, P_used, f"the calibration in {file.name}")
     return Material("file", law, density, None,
-                    {**params, "law": law_parameters(law), "source": str(file), "density_used": density,
+                    {**params, "law": describe_law(law), "source": str(file), "density_used": density,
                      "fit": info.get("fit", {}), "provenance": info.get("provenance", {}),
                      "validity": dict(validity), "validity_source": f"the calibration in {file.name}",
                      "warnings": warnings})
@@ -151,7 +146,7 @@ def build_granular(params: dict, path: str, base_dir=None) -> Material:
     lo_g, hi_g = PAPER_CALIBRATED["gamma_m"]
     lo_p, hi_p = PAPER_CALIBRATED["P_over_E"]
     return Material("granular", pred.law, density, None,
-                    {**params, "law": law_parameters(pred.law), "prediction": prediction,
+                    {**params, "law": describe_law(pred.law), "prediction": prediction,
                      "prediction_notes": list(pred.notes), "density_used": density,
                      "convention": pred.convention, "extrapolation": extra,
                      "validity": {"gamma_min": lo_g, "gamma_max": hi_g,

@@ -175,7 +175,9 @@ def sdof_decay_ratio(law, oracle, x0, spp=200, periods=40):
     G''/(k_f + G') at the mean amplitude of the sixth cycle."""
     from scipy.signal import find_peaks
 
-    from beamdamp.newmark import Structure, energy_consistent, integrate
+    from beamdamp.newmark import energy_consistent, integrate
+
+    from .reference_newmark import Structure
 
     k_f = 2 * law.G_T
 
@@ -257,13 +259,13 @@ def test_simulate_falls_back_to_single_steps_where_a_compiled_run_stops(beam20, 
     probes = beam20.deflection_operator([beam20.reference_point])
     args = (0 * shape, 0 * shape, lambda t: load * 0.02 * np.sin(2 * np.pi * f * t), 1.0 / (100 * f), 300)
     full = simulate(core, *args, probes=probes, theta=0.005, point=3, recorders=[TransientCsv(tmp_path / "full.csv")])
-    run_mean, calls = core.run_mean, []
+    run, calls = core.run, []
 
-    def stopping(committed, dt, theta, n_steps, *rest):          # at most 7 steps per call
+    def stopping(committed, dt, scheme, n_steps, *rest):          # at most 7 steps per call
         calls.append(n_steps)
-        return run_mean(committed, dt, theta, min(n_steps, 7), *rest)
+        return run(committed, dt, scheme, min(n_steps, 7), *rest)
 
-    monkeypatch.setattr(core, "run_mean", stopping)
+    monkeypatch.setattr(core, "run", stopping)
     cut = simulate(core, *args, probes=probes, theta=0.005, point=3, recorders=[TransientCsv(tmp_path / "cut.csv")])
     assert len(calls) > 30                                       # 300 steps in runs of 7 plus single steps
     assert np.array_equal(cut["newton"], full["newton"]) and np.array_equal(cut["t"], full["t"])

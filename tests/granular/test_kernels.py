@@ -10,6 +10,7 @@ from constitutive import DahlLaw
 from constitutive.laws import LinearElastic, PressureDahlLaw
 
 from .conftest import cantilever
+from .reference_newmark import reference
 
 
 @pytest.fixture(scope="module")
@@ -165,7 +166,7 @@ def test_compiled_step_is_the_python_newton_loop(law, damped):
     beam = cantilever(n_elements=12)
     core = CoreBeam(beam, law, C=(2e-2 * beam.M if damped else None))
     fast = core.structure()
-    assert fast.step_mean is not None
+    assert fast.run is not None
     calls = []
 
     def counting_solver(*args):
@@ -173,7 +174,7 @@ def test_compiled_step_is_the_python_newton_loop(law, damped):
         return core.solver(*args)
 
     # Newmark's own loop around internal_mean and the band solver
-    slow = dataclasses.replace(fast, step_mean=None, solver=counting_solver)
+    slow = reference(fast, solver=counting_solver)
     count = core.factorisations
     a = free_decay(fast, core)
     factorisations = core.factorisations - count
@@ -202,13 +203,13 @@ def test_compiled_step_failures_are_reported_like_the_python_loop():
     beam = cantilever(n_elements=12)
     core = CoreBeam(beam, DahlLaw(G_E=2e6, G_D=8e6, mu_D=0.25, P=3e4))
     fast = core.structure()
-    for s in (fast, dataclasses.replace(fast, step_mean=None)):
+    for s in (fast, reference(fast)):
         with pytest.raises(NewtonDivergence, match="did not converge"):
             free_decay(s, core, n_steps=5, max_iter=1, max_halvings=2)
     # a strongly negative damping matrix makes the Newton matrix indefinite
     bad = CoreBeam(beam, core.law, C=-1e6 * sp.identity(beam.n))
     fast = bad.structure()
-    for s in (fast, dataclasses.replace(fast, step_mean=None)):
+    for s in (fast, reference(fast)):
         with pytest.raises(np.linalg.LinAlgError, match="not positive definite"):
             free_decay(s, bad, n_steps=2)
 
@@ -224,7 +225,7 @@ def test_chord_corrections_keep_the_answer_with_fewer_factorisations():
         calls.append(1)
         return core.solver(*args)
 
-    s = dataclasses.replace(core.structure(), step_mean=None, solver=counting_solver)
+    s = reference(core.structure(), solver=counting_solver)
     runs = {}
     for rate in (0.0, 0.03):
         calls.clear()
@@ -343,3 +344,40 @@ def test_compiled_run_hands_a_failing_step_back():
     assert iters == ref_iters
     assert np.max(np.abs(run.u - ref.u)) <= 1e-9 * np.max(np.abs(ref.u))
     assert abs(run.energy().dissipated - ref.energy().dissipated) <= 1e-9 * ref.energy().work_in
+
+
+@pytest.mark.parametrize("law, damped", [
+    (DahlLaw(G_E=2e6, G_D=8e6, mu_D=0.25, P=3e4, n_D=0.6, G_NL=5e9), True),
+    (PressureDahlLaw(G_E=2e6, G_D=8e6, mu_D=0.25, P0=3e4, R=1e10), False),
+], ids=["dahl-nD-GNL-viscous", "pressure-dahl"])
+def test_compiled_hht_is_the_python_hht_loop(law, damped):
+    # HHT-alpha on the compiled path: its step against the Python loop (same iterations, same
+    # answer to the tolerance), and its compiled run against the step-by-step one
+    from beamdamp.newmark import Newmark, hht, integrate
+    from beamdamp.nonlinear.transient import linear_shape
+
+    beam = cantilever(n_elements=12)
+    core = CoreBeam(beam, law, C=(2e-2 * beam.M if damped else None))
+    shape, f = linear_shape(beam, law, 1)
+    u0 = 3e-3 * shape / np.max(np.abs(shape))
+    dt, n = 1.0 / (60 * f), 150
+    runs = [integrate(s, u0, 0 * u0, dt=dt, n_steps=n, state0=core.initial_state(), scheme=hht(-0.05))
+            for s in (core.structure(), reference(core.structure()))]
+    (a, b) = runs
+    assert np.max(np.abs(a.u - b.u)) <= 1e-9 * np.max(np.abs(b.u))
+    assert np.array_equal(a.newton, b.newton)
+    for k in ("kinetic", "elastic", "dissipated", "viscous"):
+        assert abs(getattr(a.energy, k) - getattr(b.energy, k)) <= 1e-9 * b.energy.work_in, k
+    assert b.energy.dissipated > 0.05 * b.energy.work_in
+    run, ref = (Newmark(core.structure(), u0, 0 * u0, state0=core.initial_state(), scheme=hht(-0.05))
+                for _ in range(2))
+    assert run.compiled
+    rec = run.advance(dt, n, point=3)
+    steps = [ref.step(dt) for _ in range(n)]
+    assert rec["newton"].tolist() == steps
+    assert np.max(np.abs(run.u - ref.u)) <= 1e-12 * np.max(np.abs(ref.u))
+    e, e_ref = run.energy(), ref.energy()
+    for k in ("work_in", "kinetic", "elastic", "dissipated", "viscous"):
+        assert abs(getattr(e, k) - getattr(e_ref, k)) <= 1e-12 * e_ref.work_in, k
+    assert e.algorithmic == 0.0
+    assert rec["tau"][-1] == pytest.approx(float(law.stress(ref.state)[3]), rel=1e-12)

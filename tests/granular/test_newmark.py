@@ -4,7 +4,9 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 
-from beamdamp.newmark import Newmark, NewtonDivergence, Structure, average_acceleration, hht, integrate
+from beamdamp.newmark import Newmark, NewtonDivergence, average_acceleration, hht, integrate
+
+from .reference_newmark import Structure   # the Python Newton loops (the compiled steps' reference)
 
 
 def linear(K, C=None, M=None):

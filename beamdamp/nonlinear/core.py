@@ -308,11 +308,12 @@ class CoreBeam:
         gamma, z, diss = self.law.internal_variables(committed["state"])
         if copy:
             gamma, z, diss = gamma.copy(), z.copy(), diss.copy()
-        nq = gamma.size
         vec = lambda k: np.asarray(committed[k], dtype=float)[p]
-        Mv = vec("Mv") if "Mv" in committed else np.zeros(self._n)
-        return StepState(vec("u"), vec("v"), vec("a"), vec("f_int"), vec("f_ext"), Mv,
-                         self._Kfu_of(committed["u"])[p], gamma, z, diss, np.empty(nq), np.empty(nq))
+        # the committed stress and free energy by the law's own functions (the kernel's formulas)
+        psi, tau = self._committed(committed["state"])
+        flat = lambda x: np.array(x, dtype=float).ravel()
+        return StepState(vec("u"), vec("v"), vec("a"), vec("f_int"), vec("f_ext"), vec("Mv"),
+                         self._Kfu_of(committed["u"])[p], gamma, z, diss, flat(psi), flat(tau))
 
     def step(self, committed: dict, f_next, dt, scheme, control) -> tuple | None:
         """``newmark.Structure.step``: one Newton-solved step of ``scheme`` (a newmark.Scheme), compiled.

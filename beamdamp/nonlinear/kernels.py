@@ -267,7 +267,7 @@ class StepState(NamedTuple):
     (energy-consistent: its exact mean; HHT: f_int(u)); f_ext (n,) the external force at its end;
     Mv, Kfu (n,): M v and K_faces u; core points g (nq,), z (nq, n_internal), diss (nq,): strain,
     internal variables and accumulated (trial: this step's) dissipation density; psi, tau (nq,)
-    the free energy density and stress (written by a step)."""
+    the free energy density and stress (a committed state's are read, a trial's written)."""
 
     u: Any
     v: Any
@@ -309,6 +309,15 @@ def _norm(x):
     return math.sqrt(np.dot(x, x))
 
 
+# Copies are loops, not slice assignments: Numba compiles a slice assignment's shape-mismatch error
+# message (string formatting), which cost more first-run compilation than the steps themselves.
+@njit(cache=True, inline="always")
+def _copy(src, dst):
+    """dst[i] = src[i] for 1D arrays of one size."""
+    for i in range(dst.size):
+        dst[i] = src[i]
+
+
 @njit(cache=True)
 def _constant_part(ops, work, c_m, c_c, c_k):
     """work.base = c_m M + c_c C + c_k K_faces (band), rebuilt only when (c_m, c_c, c_k) change."""
@@ -323,7 +332,7 @@ def _constant_part(ops, work, c_m, c_c, c_k):
 def _factorise(ops, work, c_k, tangent):
     """work.factor = Cholesky of base + c_k B^T diag(w tangent) B; False if not positive definite."""
     flat = work.factor.reshape(-1)
-    flat[:] = work.base.reshape(-1)
+    _copy(work.base.reshape(-1), flat)
     add_core_band(ops.S_g, ops.S_e, ops.S_c, ops.S_i, ops.S_x, c_k, tangent, flat)
     if band_cholesky(work.factor) != 0:
         return False
@@ -348,7 +357,7 @@ def _correct(ops, work, it, rnorm, r_prev, nt, c_k, tangent, r, du, x):
     if it == 1 or rnorm > nt.reuse_rate * r_prev:
         if not _factorise(ops, work, c_k, tangent):
             return False
-    du[:] = r
+    _copy(r, du)
     band_solve(work.factor, du)
     for i in range(x.size):
         x[i] += du[i]
@@ -378,9 +387,7 @@ def energy_consistent_step_template(ops, work, p, sch, nt, c, f_next, out):
     c_v = 1.0 / (dt * (0.5 + sch.theta))
     c_m, c_c = c_v / dt, (0.5 * c_v if has_C else 0.0)
     _constant_part(ops, work, c_m, c_c, 0.5)
-    tau0, psi0, zs = np.empty(nq), np.empty(nq), np.empty_like(z0)
-    for q in range(nq):                                     # the committed stress and free energy
-        tau0[q], _, psi0[q], _ = point(p, q, g0[q], g0[q], z0, zs)
+    tau0, psi0 = c.tau, c.psi                               # the committed stress and free energy
     # v = v_n + c_v delta, a = c_m delta, and the residual f_mean - M a - f_mean,int - C (v + v_n)/2
     # is r = b - A delta - B^T (w tau_mean) with b = f_mean - K_faces (u_n + dt v_n / 2) - C v_n
     f_mean, u_pred, b, Ad = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
@@ -534,7 +541,7 @@ def run_template(ops, work, p, sch, nt, forces, c, acc, dissipated0, iperm, poin
     f_next, vm, Cvm = np.zeros(n), np.empty(n), np.empty(n)
     for k in range(m):
         if has_f:
-            f_next[:] = forces[k]
+            _copy(forces[k], f_next)
         it = step(ops, work, p, sch, nt, c, f_next, t)
         if it < 0:
             return k, it
@@ -568,16 +575,18 @@ def run_template(ops, work, p, sch, nt, forces, c, acc, dissipated0, iperm, poin
         for i in range(n):
             c.u[i], c.v[i], c.a[i], c.f[i] = t.u[i], t.v[i], t.a[i], t.f[i]
             c.f_ext[i], c.Mv[i], c.Kfu[i] = f_next[i], t.Mv[i], t.Kfu[i]
-        c.g[:] = t.g
-        c.z[:, :] = t.z
-        c.psi[:] = t.psi
-        c.tau[:] = t.tau
+        _copy(t.g, c.g)
+        for q in range(nq):
+            for j in range(c.z.shape[1]):
+                c.z[q, j] = t.z[q, j]
+        _copy(t.psi, c.psi)
+        _copy(t.tau, c.tau)
         for i in range(n):
             rec.u[k, i] = t.u[uint64(iperm[i])]
         if point_q >= 0:
             rec.gamma[k] = t.g[point_q]
             rec.tau[k] = t.tau[point_q]
-        rec.energy[k, :] = acc
+        _copy(acc, rec.energy[k])
         rec.newton[k] = it
     return m, 0
 

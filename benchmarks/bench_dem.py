@@ -143,12 +143,10 @@ def profile(packing: Path, n_steps: int):
 
     sim = dem.Simulation.load_checkpoint(packing)
     sim.run(10)
-    args_forces = lambda: (sim.x, sim.v, sim.w, sim.r, sim.m, sim.f, sim.tq, sim.fd, sim.tqd, sim.start,
-                           sim.js, sim.xi, sim.tr_start, sim.tr_pair, sim.fp, sim.tp, sim.dp, sim.cur,
-                           sim.wvel, sim.waxis, sim.wslip, sim.wE, sim.wG, sim.xiw, sim.wall_force,
-                           sim.wall_moment, sim.Estar, sim.Gstar, sim.slip, 0.0, sim.gravity, 0.0, False)
+    grains, pairs, walls, params = sim.records()
+    params = params._replace(alpha=0.0)
     out = {}
-    K.compute_forces(*args_forces())
+    K.compute_forces(grains, pairs, walls, params, 0.0)
     t0 = time.thread_time()
     for _ in range(n_steps):
         K.pair_forces_serial(sim.x, sim.v, sim.w, sim.r, sim.start, sim.js, sim.xi, sim.f, sim.tq,
@@ -156,8 +154,7 @@ def profile(packing: Path, n_steps: int):
     out["sphere-sphere forces"] = (time.thread_time() - t0) / n_steps
     t0 = time.thread_time()
     for _ in range(n_steps):
-        K.wall_forces(sim.x, sim.v, sim.w, sim.r, sim.f, sim.tq, sim.cur, sim.wvel, sim.waxis, sim.wslip,
-                      sim.wE, sim.wG, sim.xiw, sim.wall_force, sim.wall_moment, 0.0)
+        K.wall_forces(grains, walls, params, 0.0)
     out["wall forces"] = (time.thread_time() - t0) / n_steps
     n_build = max(3, n_steps // 50)
     t0 = time.thread_time()

@@ -28,8 +28,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 # (source line, replacement): the normal term dropped, and the Coulomb limit on the Hertz force only
 PATCHES = [
-    ("    fn = fn_hertz + 0.25 * kt * xi2n / delta\n", "    fn = fn_hertz\n", 1),
-    ("            fn = fh + 0.25 * kt * xi2 / delta\n", "            fn = fh\n", 2),
+    ("    return fn_hertz + 0.25 * kt * xi2 / delta\n", "    return fn_hertz\n", 1),  # kernels.normal_force
     ("    return (2.0 / mu) * q / (1.0 + math.sqrt(1.0 - q))\n", "    return mu * Estar / (6.0 * Gstar)\n", 1),
 ]
 

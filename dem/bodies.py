@@ -52,8 +52,10 @@ class Material:
 
     @property
     def M_p(self) -> float:
-        """P-wave modulus M_p = E (1 - nu) / ((1 + nu)(1 - 2 nu)) (Pa)."""
-        return self.E * (1.0 - self.nu) / ((1.0 + self.nu) * (1.0 - 2.0 * self.nu))
+        """P-wave modulus M_p = E (1 - nu) / ((1 + nu)(1 - 2 nu)) (Pa), :func:`dem.measure.p_wave_modulus`."""
+        from dem.measure import p_wave_modulus
+
+        return p_wave_modulus(self.E, self.nu)
 
 
 def effective_moduli(E1: float, nu1: float, E2: float, nu2: float) -> tuple[float, float]:

@@ -1,7 +1,9 @@
 """Numba kernels of the DEM engine: contact law, neighbour list, force loops, velocity-Verlet steps.
 
-Everything is a function of plain arrays (struct of arrays); :class:`dem.Simulation` owns the arrays.
-Units are SI throughout. See docs/dem-engine.md for the equations.
+Everything is a function of plain arrays (struct of arrays), passed in four typed records (named
+tuples of arrays and scalars: :class:`Grains`, :class:`Pairs`, :class:`WallState`, :class:`Params`);
+:class:`dem.Simulation` owns the arrays and builds the records. Units are SI throughout. See
+docs/dem-engine.md for the equations.
 
 Contact law (sphere i, body j; n = unit vector from i to j; delta = overlap; xi = elastic tangential
 displacement of j relative to i, kept in the tangent plane):
@@ -13,17 +15,47 @@ i.e. the forces derive from the potential U = (8/15) E* sqrt(R*) delta^(5/2) + (
 storing xi (not the force) rescales the stored force when k_t changes, and the small second normal
 term (<= mu^2 E*/(24 G*) of F_n, 0.4 % for steel at mu = 0.15) is dU/d(delta) of the tangential
 spring, without which a cycled stuck contact creates or destroys energy (tests/dem/test_contact_law.py).
+The springs (:func:`hertz_springs`), the normal force (:func:`normal_force`) and the elastic energies
+(:func:`hertz_energy`, :func:`shear_energy`) are written once and inlined into every path: sphere–sphere
+and sphere–wall, default and Yade conventions, serial and parallel, stepping and measuring.
 """
 
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 
 import numpy as np
 from numba import njit, prange
 
 # LLVM fast-math without approximate functions (sqrt stays correctly rounded): 17 % faster forces
 _FAST = {"nnan", "ninf", "nsz", "arcp", "contract", "reassoc"}
+
+
+# --------------------------------------------------------------------------------------------
+# records (named tuples: Numba passes them as typed tuples, fields by name)
+# --------------------------------------------------------------------------------------------
+#: Particle state, N rows each: position x, velocity v, spin w (N, 3); radius r, mass m, 1/m,
+#: 1/I (N,); contact force f and torque tq, local-damping force fd and torque tqd (N, 3);
+#: positions at the last neighbour-list build x_build (N, 3).
+Grains = namedtuple("Grains", "x v w r m inv_m inv_I f tq fd tqd x_build")
+
+#: Half neighbour list in CSR form (start (N+1), js: partner j > i of each pair) with the per-pair
+#: history xi (npairs, 3: elastic tangential displacement, or Yade's shear force on j), its
+#: transpose (tr_start, tr_pair) and the parallel variant's per-pair buffers fp (force on j),
+#: tp (torques on i and j), dp (dissipation), dq (Yade's D_nc); the buffers are empty when serial.
+Pairs = namedtuple("Pairs", "start js xi tr_start tr_pair fp tp dp dq")
+
+#: Planar walls (nw rows): reference point, normal, velocity, pivot, rotation axis, theta_m, omega,
+#: motion start t0 (the motion of :func:`wall_geometry`); friction mu, Coulomb ratio slip
+#: (:func:`slip_ratio`), effective moduli E, G with the grains; sphere–wall history xi (N, nw, 3);
+#: outputs force, moment (nw, 3); current planes cur and those one step earlier cur_prev (nw, 10).
+WallState = namedtuple("WallState", "point normal vel pivot axis theta_m omega t0 mu slip E G xi force "
+                                    "moment cur cur_prev")
+
+#: Scalars of the law and the integrator: sphere–sphere E*, G* (Pa), slip ratio and friction mu,
+#: Cundall damping alpha, gravity (3,) m/s^2, list skin (m), yade (Yade's conventions), parallel.
+Params = namedtuple("Params", "Estar Gstar slip mu alpha gravity skin yade parallel")
 
 
 # --------------------------------------------------------------------------------------------
@@ -46,6 +78,39 @@ def slip_ratio(mu: float, Estar: float, Gstar: float) -> float:
     return (2.0 / mu) * q / (1.0 + math.sqrt(1.0 - q))
 
 
+@njit(cache=True, inline="always")
+def hertz_springs(delta, Rstar, Estar, Gstar):
+    """Hertz normal force F_n^H = (4/3) E* sqrt(R* delta) delta (N), its tangent stiffness
+    k_n = dF_n^H/d(delta) = 2 E* sqrt(R* delta) (N/m) and Mindlin's no-slip tangential stiffness
+    k_t = 8 G* sqrt(R* delta) (N/m) at overlap delta (m), effective radius R* (m), moduli E*, G* (Pa).
+    Works on floats in compiled code and, as ``hertz_springs.py_func``, on NumPy arrays.
+
+    Example: ``hertz_springs(1e-6, 5e-4, 1.13e11, 2.38e10)  # (3.37 N, 5.05e6 N/m, 4.26e6 N/m)``
+    """
+    sq = np.sqrt(Rstar * delta)
+    return (4.0 / 3.0) * Estar * sq * delta, 2.0 * Estar * sq, 8.0 * Gstar * sq
+
+
+@njit(cache=True, inline="always")
+def normal_force(fn_hertz, kt, xi2, delta):
+    """Normal force of the integrable law, F_n = F_n^H + k_t |xi|^2 / (4 delta) (N): the Hertz force
+    plus dU/d(delta) of the tangential spring (1/2) k_t(delta) |xi|^2 (xi2 = |xi|^2 in m^2)."""
+    return fn_hertz + 0.25 * kt * xi2 / delta
+
+
+@njit(cache=True, inline="always")
+def hertz_energy(fn_hertz, delta):
+    """Elastic normal energy (8/15) E* sqrt(R*) delta^(5/2) = (2/5) F_n^H delta (J)."""
+    return 0.4 * fn_hertz * delta
+
+
+@njit(cache=True, inline="always")
+def shear_energy(f2, kt):
+    """Energy of a tangential spring of stiffness k_t (N/m) carrying a force of squared norm f2
+    (N^2): |F_t|^2 / (2 k_t) (J)."""
+    return 0.5 * f2 / kt
+
+
 @njit(cache=True, inline="always", fastmath=_FAST)
 def hertz_mindlin(delta, Rstar, Estar, Gstar, slip, nx, ny, nz, vx, vy, vz, xi0, xi1, xi2, dt_inc):
     """One Hertz–Mindlin contact update.
@@ -56,11 +121,9 @@ def hertz_mindlin(delta, Rstar, Estar, Gstar, slip, nx, ny, nz, vx, vy, vz, xi0,
     acts (the step, 0 for a pure re-evaluation). Returns (F_n, Ft (3), xi_new (3), dissipated
     energy (J), sliding flag): the force on j is F_n n + Ft, the force on i its opposite.
     """
-    sq = math.sqrt(Rstar * delta)
-    fn_hertz = (4.0 / 3.0) * Estar * sq * delta
+    fn_hertz, _, kt = hertz_springs(delta, Rstar, Estar, Gstar)
     if slip == 0.0:
         return fn_hertz, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, False
-    kt = 8.0 * Gstar * sq
     # rotate the stored displacement into the current tangent plane, keeping its length
     xin = xi0 * nx + xi1 * ny + xi2 * nz
     t0 = xi0 - xin * nx
@@ -93,32 +156,43 @@ def hertz_mindlin(delta, Rstar, Estar, Gstar, slip, nx, ny, nz, vx, vy, vz, xi0,
         t2 *= s
         xi2n *= s * s
         sliding = True
-    fn = fn_hertz + 0.25 * kt * xi2n / delta
+    fn = normal_force(fn_hertz, kt, xi2n, delta)
     return fn, -kt * t0, -kt * t1, -kt * t2, t0, t1, t2, diss, sliding
 
 
-@njit(cache=True, inline="always", fastmath=_FAST)
-def _pair(i, j, x, v, w, r, xi, p, Estar, Gstar, slip, dt_inc):
-    """Contact of spheres i < j with history slot p. Returns (in_contact, force on j (3),
-    c = n x (k_t xi) (torque on i is a_i c, on j a_j c), a_i, a_j, dissipation)."""
+@njit(cache=True, inline="always")
+def _sphere_overlap(i, j, x, r):
+    """Geometry of spheres i, j: (touching, x_j - x_i (3), 1/|x_j - x_i|, unit normal n (3),
+    r_i + r_j, overlap delta, levers a_i = r_i - delta/2, a_j = r_j - delta/2)."""
     dx = x[j, 0] - x[i, 0]
     dy = x[j, 1] - x[i, 1]
     dz = x[j, 2] - x[i, 2]
     d2 = dx * dx + dy * dy + dz * dz
     rs = r[i] + r[j]
     if d2 >= rs * rs:
-        xi[p, 0] = 0.0
-        xi[p, 1] = 0.0
-        xi[p, 2] = 0.0
-        return False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+        return False, dx, dy, dz, 0.0, 0.0, 0.0, 0.0, rs, 0.0, 0.0, 0.0
     d = math.sqrt(d2)
     inv_d = 1.0 / d
-    nx = dx * inv_d
-    ny = dy * inv_d
-    nz = dz * inv_d
     delta = rs - d
-    ai = r[i] - 0.5 * delta
-    aj = r[j] - 0.5 * delta
+    return (True, dx, dy, dz, inv_d, dx * inv_d, dy * inv_d, dz * inv_d, rs, delta, r[i] - 0.5 * delta,
+            r[j] - 0.5 * delta)
+
+
+@njit(cache=True, inline="always")
+def _clear(hist, p):
+    hist[p, 0] = 0.0
+    hist[p, 1] = 0.0
+    hist[p, 2] = 0.0
+
+
+@njit(cache=True, inline="always", fastmath=_FAST)
+def _pair(i, j, x, v, w, r, xi, p, Estar, Gstar, slip, dt_inc):
+    """Contact of spheres i < j with history slot p. Returns (in_contact, force on j (3),
+    c = n x (k_t xi) (torque on i is a_i c, on j a_j c), a_i, a_j, dissipation)."""
+    hit, dx, dy, dz, inv_d, nx, ny, nz, rs, delta, ai, aj = _sphere_overlap(i, j, x, r)
+    if not hit:
+        _clear(xi, p)
+        return False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     # contact-point velocity of j relative to i: v_j + w_j x (-a_j n) - v_i - w_i x (a_i n)
     cwx = ai * (w[i, 1] * nz - w[i, 2] * ny) + aj * (w[j, 1] * nz - w[j, 2] * ny)
     cwy = ai * (w[i, 2] * nx - w[i, 0] * nz) + aj * (w[j, 2] * nx - w[j, 0] * nz)
@@ -139,6 +213,38 @@ def _pair(i, j, x, v, w, r, xi, p, Estar, Gstar, slip, dt_inc):
     return True, fn * nx + ftx, fn * ny + fty, fn * nz + ftz, cx, cy, cz, ai, aj, diss
 
 
+@njit(cache=True, inline="always")
+def _scatter(i, j, f, tq, fx, fy, fz, cx, cy, cz, ai, aj):
+    """Serial scatter of one pair: force (fx, fy, fz) on j and its opposite on i, torques a_i c on i
+    and a_j c on j."""
+    f[i, 0] -= fx
+    f[i, 1] -= fy
+    f[i, 2] -= fz
+    f[j, 0] += fx
+    f[j, 1] += fy
+    f[j, 2] += fz
+    tq[i, 0] += ai * cx
+    tq[i, 1] += ai * cy
+    tq[i, 2] += ai * cz
+    tq[j, 0] += aj * cx
+    tq[j, 1] += aj * cy
+    tq[j, 2] += aj * cz
+
+
+@njit(cache=True, inline="always")
+def _store(p, fp, tp, fx, fy, fz, cx, cy, cz, ai, aj):
+    """The parallel variant's per-pair buffers: force on j into fp[p], torques into tp[p]."""
+    fp[p, 0] = fx
+    fp[p, 1] = fy
+    fp[p, 2] = fz
+    tp[p, 0] = ai * cx
+    tp[p, 1] = ai * cy
+    tp[p, 2] = ai * cz
+    tp[p, 3] = aj * cx
+    tp[p, 4] = aj * cy
+    tp[p, 5] = aj * cz
+
+
 @njit(cache=True, fastmath=_FAST)
 def pair_forces_serial(x, v, w, r, start, js, xi, f, tq, Estar, Gstar, slip, dt_inc):
     """Add the sphere–sphere contact forces and torques to f, tq (serial scatter over the half
@@ -149,18 +255,7 @@ def pair_forces_serial(x, v, w, r, start, js, xi, f, tq, Estar, Gstar, slip, dt_
             j = js[p]
             hit, fx, fy, fz, cx, cy, cz, ai, aj, dp = _pair(i, j, x, v, w, r, xi, p, Estar, Gstar, slip, dt_inc)
             if hit:
-                f[i, 0] -= fx
-                f[i, 1] -= fy
-                f[i, 2] -= fz
-                f[j, 0] += fx
-                f[j, 1] += fy
-                f[j, 2] += fz
-                tq[i, 0] += ai * cx
-                tq[i, 1] += ai * cy
-                tq[i, 2] += ai * cz
-                tq[j, 0] += aj * cx
-                tq[j, 1] += aj * cy
-                tq[j, 2] += aj * cz
+                _scatter(i, j, f, tq, fx, fy, fz, cx, cy, cz, ai, aj)
                 diss += dp
     return diss
 
@@ -210,143 +305,13 @@ def pair_forces_parallel(x, v, w, r, start, js, xi, f, tq, Estar, Gstar, slip, d
         for p in range(start[i], start[i + 1]):
             j = js[p]
             hit, fx, fy, fz, cx, cy, cz, ai, aj, d = _pair(i, j, x, v, w, r, xi, p, Estar, Gstar, slip, dt_inc)
-            fp[p, 0] = fx
-            fp[p, 1] = fy
-            fp[p, 2] = fz
-            tp[p, 0] = ai * cx
-            tp[p, 1] = ai * cy
-            tp[p, 2] = ai * cz
-            tp[p, 3] = aj * cx
-            tp[p, 4] = aj * cy
-            tp[p, 5] = aj * cz
+            _store(p, fp, tp, fx, fy, fz, cx, cy, cz, ai, aj)
             dp[p] = d
     _gather_pairs(start, tr_start, tr_pair, fp, tp, f, tq)
     diss = 0.0
     for p in range(dp.shape[0]):
         diss += dp[p]
     return diss
-
-
-# --------------------------------------------------------------------------------------------
-# walls
-# --------------------------------------------------------------------------------------------
-@njit(cache=True)
-def _rotate(ax, ay, az, c, s, vx, vy, vz):
-    """Rodrigues rotation of v about unit axis a by the angle with cosine c and sine s."""
-    d = (ax * vx + ay * vy + az * vz) * (1.0 - c)
-    return (vx * c + (ay * vz - az * vy) * s + ax * d,
-            vy * c + (az * vx - ax * vz) * s + ay * d,
-            vz * c + (ax * vy - ay * vx) * s + az * d)
-
-
-@njit(cache=True)
-def wall_geometry(t, point, normal, vel, pivot, axis, theta_m, omega, t0, cur):
-    """Current wall planes into cur (nw, 10): point (3), normal (3), pivot (3), d(theta)/dt."""
-    for k in range(point.shape[0]):
-        tau = t - t0[k]
-        th = theta_m[k] * math.sin(omega[k] * tau)
-        c = math.cos(th)
-        s = math.sin(th)
-        ax, ay, az = axis[k, 0], axis[k, 1], axis[k, 2]
-        px, py, pz = _rotate(ax, ay, az, c, s, point[k, 0] - pivot[k, 0], point[k, 1] - pivot[k, 1],
-                             point[k, 2] - pivot[k, 2])
-        nx, ny, nz = _rotate(ax, ay, az, c, s, normal[k, 0], normal[k, 1], normal[k, 2])
-        for a in range(3):
-            cur[k, 6 + a] = pivot[k, a] + vel[k, a] * tau
-        cur[k, 0] = px + cur[k, 6]
-        cur[k, 1] = py + cur[k, 7]
-        cur[k, 2] = pz + cur[k, 8]
-        cur[k, 3] = nx
-        cur[k, 4] = ny
-        cur[k, 5] = nz
-        cur[k, 9] = theta_m[k] * omega[k] * math.cos(omega[k] * tau)
-
-
-@njit(cache=True, inline="always", fastmath=_FAST)
-def _wall_sphere(i, x, v, w, r, f, tq, cur, vel, axis, wslip, wE, wG, xiw, sums, dt_inc):
-    """Contacts of sphere i with every wall: adds to f[i], tq[i], updates xiw[i]; accumulates per
-    wall k into sums[k]: force exerted by the grain on the wall (0:3), its moment about the wall's
-    pivot (3:6), power delivered by the wall (6), dissipation (7)."""
-    for k in range(cur.shape[0]):
-        nx, ny, nz = cur[k, 3], cur[k, 4], cur[k, 5]
-        dist = (x[i, 0] - cur[k, 0]) * nx + (x[i, 1] - cur[k, 1]) * ny + (x[i, 2] - cur[k, 2]) * nz
-        delta = r[i] - dist
-        if delta <= 0.0:
-            if wslip[k] > 0.0:
-                xiw[i, k, 0] = 0.0
-                xiw[i, k, 1] = 0.0
-                xiw[i, k, 2] = 0.0
-            continue
-        a = r[i] - 0.5 * delta
-        # contact point and wall material velocity there: v_w + dtheta/dt axis x (x_c - pivot)
-        lx = x[i, 0] - a * nx - cur[k, 6]
-        ly = x[i, 1] - a * ny - cur[k, 7]
-        lz = x[i, 2] - a * nz - cur[k, 8]
-        om = cur[k, 9]
-        vwx = vel[k, 0] + om * (axis[k, 1] * lz - axis[k, 2] * ly)
-        vwy = vel[k, 1] + om * (axis[k, 2] * lx - axis[k, 0] * lz)
-        vwz = vel[k, 2] + om * (axis[k, 0] * ly - axis[k, 1] * lx)
-        if wslip[k] > 0.0:
-            # body i = sphere, body j = wall, contact normal from sphere to wall is -n
-            # sphere contact-point velocity: v_i + w_i x (-a n)
-            vcx = v[i, 0] - a * (w[i, 1] * nz - w[i, 2] * ny)
-            vcy = v[i, 1] - a * (w[i, 2] * nx - w[i, 0] * nz)
-            vcz = v[i, 2] - a * (w[i, 0] * ny - w[i, 1] * nx)
-            fn, ftx, fty, ftz, t0, t1, t2, dd, _ = hertz_mindlin(
-                delta, r[i], wE[k], wG[k], wslip[k], -nx, -ny, -nz, vwx - vcx, vwy - vcy, vwz - vcz,
-                xiw[i, k, 0], xiw[i, k, 1], xiw[i, k, 2], dt_inc)
-            xiw[i, k, 0] = t0
-            xiw[i, k, 1] = t1
-            xiw[i, k, 2] = t2
-            sums[k, 7] += dd
-            # force on the sphere: -(force on wall) = fn n - ft
-            gx = fn * nx - ftx
-            gy = fn * ny - fty
-            gz = fn * nz - ftz
-            # torque on sphere: (-a n) x (-ft) = a n x ft
-            tq[i, 0] += a * (ny * ftz - nz * fty)
-            tq[i, 1] += a * (nz * ftx - nx * ftz)
-            tq[i, 2] += a * (nx * fty - ny * ftx)
-        else:
-            fn = (4.0 / 3.0) * wE[k] * math.sqrt(r[i] * delta) * delta
-            gx = fn * nx
-            gy = fn * ny
-            gz = fn * nz
-        f[i, 0] += gx
-        f[i, 1] += gy
-        f[i, 2] += gz
-        sums[k, 0] -= gx
-        sums[k, 1] -= gy
-        sums[k, 2] -= gz
-        sums[k, 3] -= ly * gz - lz * gy
-        sums[k, 4] -= lz * gx - lx * gz
-        sums[k, 5] -= lx * gy - ly * gx
-        sums[k, 6] += gx * vwx + gy * vwy + gz * vwz
-
-
-@njit(cache=True)
-def _wall_totals(sums, wall_force, wall_moment):
-    """Copy per-wall sums into wall_force, wall_moment; return (dissipation, wall power)."""
-    diss = 0.0
-    power = 0.0
-    for k in range(sums.shape[0]):
-        for a in range(3):
-            wall_force[k, a] = sums[k, a]
-            wall_moment[k, a] = sums[k, 3 + a]
-        power += sums[k, 6]
-        diss += sums[k, 7]
-    return diss, power
-
-
-@njit(cache=True, fastmath=_FAST)
-def wall_forces(x, v, w, r, f, tq, cur, vel, axis, wslip, wE, wG, xiw, wall_force, wall_moment, dt_inc):
-    """Add sphere–wall forces to f, tq; set wall_force/wall_moment (nw, 3) to the force exerted by the
-    grains on each wall and its moment about the wall's current pivot. Returns (dissipation (J),
-    power delivered by the walls to the grains (W))."""
-    sums = np.zeros((cur.shape[0], 8))
-    for i in range(x.shape[0]):
-        _wall_sphere(i, x, v, w, r, f, tq, cur, vel, axis, wslip, wE, wG, xiw, sums, dt_inc)
-    return _wall_totals(sums, wall_force, wall_moment)
 
 
 # --------------------------------------------------------------------------------------------
@@ -373,11 +338,9 @@ def mindlin_incremental(delta, delta_old, Rstar, Estar, Gstar, mu, nx, ny, nz, o
     takes out this step (either sign): work done on it, less D_slip, less the change of its energy
     |F_s|^2 / (2 k_s). Zero increments (dt = 0) re-evaluate without changing anything but the cap.
     """
-    sq = math.sqrt(Rstar * delta)
-    fn = (4.0 / 3.0) * Estar * sq * delta
+    fn, _, ks = hertz_springs(delta, Rstar, Estar, Gstar)
     if mu == 0.0:
         return fn, 0.0, 0.0, 0.0, 0.0, 0.0, False
-    ks = 8.0 * Gstar * sq
     # tilt of the normal: e = o x n
     ex = oy * nz - oz * ny
     ey = oz * nx - ox * nz
@@ -411,8 +374,8 @@ def mindlin_incremental(delta, delta_old, Rstar, Estar, Gstar, mu, nx, ny, nz, o
     old2 = f0 * f0 + f1 * f1 + f2 * f2
     u_old = 0.0
     if old2 > 0.0 and delta_old > 0.0:
-        u_old = 0.5 * old2 / (8.0 * Gstar * math.sqrt(Rstar * delta_old))
-    u_new = 0.5 * (s0 * s0 + s1 * s1 + s2 * s2) / ks
+        u_old = shear_energy(old2, hertz_springs(delta_old, Rstar, Estar, Gstar)[2])
+    u_new = shear_energy(s0 * s0 + s1 * s1 + s2 * s2, ks)
     # the bodies' work on the spring: trapezoidal in the applied force, over the lever-arm motion
     w_in = -0.5 * ((f0 + s0) * dax + (f1 + s1) * day + (f2 + s2) * daz)
     d_nc = w_in - d_slip - (u_new - u_old)
@@ -426,24 +389,10 @@ def _pair_yade(i, j, x, v, w, r, fs, p, Estar, Gstar, mu, dt_inc):
     previous normal); Yade's shear increment (avoidGranularRatcheting) uses the full radii and
     scales the translational relative velocity by (r_i + r_j) / |x_j - x_i|. Returns (in_contact,
     force on j (3), c (torque on i is a_i c, on j a_j c), a_i, a_j, D_slip, D_nc)."""
-    dx = x[j, 0] - x[i, 0]
-    dy = x[j, 1] - x[i, 1]
-    dz = x[j, 2] - x[i, 2]
-    d2 = dx * dx + dy * dy + dz * dz
-    rs = r[i] + r[j]
-    if d2 >= rs * rs:
-        fs[p, 0] = 0.0
-        fs[p, 1] = 0.0
-        fs[p, 2] = 0.0
+    hit, dx, dy, dz, inv_d, nx, ny, nz, rs, delta, ai, aj = _sphere_overlap(i, j, x, r)
+    if not hit:
+        _clear(fs, p)
         return False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
-    d = math.sqrt(d2)
-    inv_d = 1.0 / d
-    nx = dx * inv_d
-    ny = dy * inv_d
-    nz = dz * inv_d
-    delta = rs - d
-    ai = r[i] - 0.5 * delta
-    aj = r[j] - 0.5 * delta
     rvx = v[j, 0] - v[i, 0]
     rvy = v[j, 1] - v[i, 1]
     rvz = v[j, 2] - v[i, 2]
@@ -493,18 +442,7 @@ def pair_forces_serial_yade(x, v, w, r, start, js, fs, f, tq, Estar, Gstar, mu, 
             hit, fx, fy, fz, cx, cy, cz, ai, aj, ds, dn = _pair_yade(i, j, x, v, w, r, fs, p, Estar, Gstar,
                                                                      mu, dt_inc)
             if hit:
-                f[i, 0] -= fx
-                f[i, 1] -= fy
-                f[i, 2] -= fz
-                f[j, 0] += fx
-                f[j, 1] += fy
-                f[j, 2] += fz
-                tq[i, 0] += ai * cx
-                tq[i, 1] += ai * cy
-                tq[i, 2] += ai * cz
-                tq[j, 0] += aj * cx
-                tq[j, 1] += aj * cy
-                tq[j, 2] += aj * cz
+                _scatter(i, j, f, tq, fx, fy, fz, cx, cy, cz, ai, aj)
                 diss += ds
                 dnc += dn
     return diss, dnc
@@ -521,15 +459,7 @@ def pair_forces_parallel_yade(x, v, w, r, start, js, fs, f, tq, Estar, Gstar, mu
             j = js[p]
             hit, fx, fy, fz, cx, cy, cz, ai, aj, ds, dn = _pair_yade(i, j, x, v, w, r, fs, p, Estar, Gstar,
                                                                      mu, dt_inc)
-            fp[p, 0] = fx
-            fp[p, 1] = fy
-            fp[p, 2] = fz
-            tp[p, 0] = ai * cx
-            tp[p, 1] = ai * cy
-            tp[p, 2] = ai * cz
-            tp[p, 3] = aj * cx
-            tp[p, 4] = aj * cy
-            tp[p, 5] = aj * cz
+            _store(p, fp, tp, fx, fy, fz, cx, cy, cz, ai, aj)
             dp[p] = ds
             dq[p] = dn
     _gather_pairs(start, tr_start, tr_pair, fp, tp, f, tq)
@@ -541,16 +471,137 @@ def pair_forces_parallel_yade(x, v, w, r, start, js, fs, f, tq, Estar, Gstar, mu
     return diss, dnc
 
 
+# --------------------------------------------------------------------------------------------
+# walls
+# --------------------------------------------------------------------------------------------
+@njit(cache=True)
+def _rotate(ax, ay, az, c, s, vx, vy, vz):
+    """Rodrigues rotation of v about unit axis a by the angle with cosine c and sine s."""
+    d = (ax * vx + ay * vy + az * vz) * (1.0 - c)
+    return (vx * c + (ay * vz - az * vy) * s + ax * d,
+            vy * c + (az * vx - ax * vz) * s + ay * d,
+            vz * c + (ax * vy - ay * vx) * s + az * d)
+
+
+@njit(cache=True)
+def wall_geometry(t, walls):
+    """Current wall planes at time t into walls.cur (nw, 10): point (3), normal (3), pivot (3),
+    d(theta)/dt, from the reference plane (walls.point, walls.normal) rotated by
+    theta = theta_m sin(omega (t - t0)) about walls.axis through the pivot, which moves at walls.vel."""
+    point, normal, pivot, axis, cur = walls.point, walls.normal, walls.pivot, walls.axis, walls.cur
+    for k in range(point.shape[0]):
+        tau = t - walls.t0[k]
+        th = walls.theta_m[k] * math.sin(walls.omega[k] * tau)
+        c = math.cos(th)
+        s = math.sin(th)
+        ax, ay, az = axis[k, 0], axis[k, 1], axis[k, 2]
+        px, py, pz = _rotate(ax, ay, az, c, s, point[k, 0] - pivot[k, 0], point[k, 1] - pivot[k, 1],
+                             point[k, 2] - pivot[k, 2])
+        nx, ny, nz = _rotate(ax, ay, az, c, s, normal[k, 0], normal[k, 1], normal[k, 2])
+        for a in range(3):
+            cur[k, 6 + a] = pivot[k, a] + walls.vel[k, a] * tau
+        cur[k, 0] = px + cur[k, 6]
+        cur[k, 1] = py + cur[k, 7]
+        cur[k, 2] = pz + cur[k, 8]
+        cur[k, 3] = nx
+        cur[k, 4] = ny
+        cur[k, 5] = nz
+        cur[k, 9] = walls.theta_m[k] * walls.omega[k] * math.cos(walls.omega[k] * tau)
+
+
+@njit(cache=True, inline="always")
+def _wall_overlap(i, k, x, r, cur):
+    """Overlap of sphere i with wall k's current plane and the plane's normal (into the box)."""
+    nx, ny, nz = cur[k, 3], cur[k, 4], cur[k, 5]
+    dist = (x[i, 0] - cur[k, 0]) * nx + (x[i, 1] - cur[k, 1]) * ny + (x[i, 2] - cur[k, 2]) * nz
+    return r[i] - dist, nx, ny, nz
+
+
+@njit(cache=True, inline="always")
+def _wall_point(i, k, x, a, nx, ny, nz, cur, vel, axis):
+    """Contact point of sphere i on wall k relative to the wall's pivot (3), and the wall's material
+    velocity there, v_w + dtheta/dt axis x (x_c - pivot) (3)."""
+    lx = x[i, 0] - a * nx - cur[k, 6]
+    ly = x[i, 1] - a * ny - cur[k, 7]
+    lz = x[i, 2] - a * nz - cur[k, 8]
+    om = cur[k, 9]
+    vwx = vel[k, 0] + om * (axis[k, 1] * lz - axis[k, 2] * ly)
+    vwy = vel[k, 1] + om * (axis[k, 2] * lx - axis[k, 0] * lz)
+    vwz = vel[k, 2] + om * (axis[k, 0] * ly - axis[k, 1] * lx)
+    return lx, ly, lz, vwx, vwy, vwz
+
+
+@njit(cache=True, inline="always")
+def _wall_reaction(i, k, f, sums, gx, gy, gz, lx, ly, lz, vwx, vwy, vwz):
+    """Force g of wall k on sphere i into f[i]; its opposite, its moment about the pivot and the
+    wall's power into sums[k, 0:7]."""
+    f[i, 0] += gx
+    f[i, 1] += gy
+    f[i, 2] += gz
+    sums[k, 0] -= gx
+    sums[k, 1] -= gy
+    sums[k, 2] -= gz
+    sums[k, 3] -= ly * gz - lz * gy
+    sums[k, 4] -= lz * gx - lx * gz
+    sums[k, 5] -= lx * gy - ly * gx
+    sums[k, 6] += gx * vwx + gy * vwy + gz * vwz
+
+
 @njit(cache=True, inline="always", fastmath=_FAST)
-def _wall_sphere_yade(i, x, v, w, r, dt_inc, f, tq, cur, cur_prev, vel, axis, wmu, wE, wG, xiw, sums):
-    """:func:`_wall_sphere` with Yade's box–sphere conventions: Hertz radius r/2 (the box counts as a
-    second sphere of radius r), incremental shear force (history xiw: force on the wall) rotated
-    with the wall's normal (cur_prev: the planes one step earlier) and twisted by the mean spin of
-    sphere and wall; sums[k, 8] accumulates D_nc."""
+def _wall_sphere(i, g, walls, sums, dt_inc):
+    """Contacts of sphere i with every wall: adds to g.f[i], g.tq[i], updates walls.xi[i]; accumulates
+    per wall k into sums[k]: force exerted by the grain on the wall (0:3), its moment about the
+    wall's pivot (3:6), power delivered by the wall (6), dissipation (7)."""
+    x, v, w, r, tq, cur, wslip, xiw = g.x, g.v, g.w, g.r, g.tq, walls.cur, walls.slip, walls.xi
     for k in range(cur.shape[0]):
-        nx, ny, nz = cur[k, 3], cur[k, 4], cur[k, 5]
-        dist = (x[i, 0] - cur[k, 0]) * nx + (x[i, 1] - cur[k, 1]) * ny + (x[i, 2] - cur[k, 2]) * nz
-        delta = r[i] - dist
+        delta, nx, ny, nz = _wall_overlap(i, k, x, r, cur)
+        if delta <= 0.0:
+            if wslip[k] > 0.0:
+                xiw[i, k, 0] = 0.0
+                xiw[i, k, 1] = 0.0
+                xiw[i, k, 2] = 0.0
+            continue
+        a = r[i] - 0.5 * delta
+        lx, ly, lz, vwx, vwy, vwz = _wall_point(i, k, x, a, nx, ny, nz, cur, walls.vel, walls.axis)
+        if wslip[k] > 0.0:
+            # body i = sphere, body j = wall, contact normal from sphere to wall is -n
+            # sphere contact-point velocity: v_i + w_i x (-a n)
+            vcx = v[i, 0] - a * (w[i, 1] * nz - w[i, 2] * ny)
+            vcy = v[i, 1] - a * (w[i, 2] * nx - w[i, 0] * nz)
+            vcz = v[i, 2] - a * (w[i, 0] * ny - w[i, 1] * nx)
+            fn, ftx, fty, ftz, t0, t1, t2, dd, _ = hertz_mindlin(
+                delta, r[i], walls.E[k], walls.G[k], wslip[k], -nx, -ny, -nz, vwx - vcx, vwy - vcy, vwz - vcz,
+                xiw[i, k, 0], xiw[i, k, 1], xiw[i, k, 2], dt_inc)
+            xiw[i, k, 0] = t0
+            xiw[i, k, 1] = t1
+            xiw[i, k, 2] = t2
+            sums[k, 7] += dd
+            # force on the sphere: -(force on wall) = fn n - ft
+            gx = fn * nx - ftx
+            gy = fn * ny - fty
+            gz = fn * nz - ftz
+            # torque on sphere: (-a n) x (-ft) = a n x ft
+            tq[i, 0] += a * (ny * ftz - nz * fty)
+            tq[i, 1] += a * (nz * ftx - nx * ftz)
+            tq[i, 2] += a * (nx * fty - ny * ftx)
+        else:
+            fn = hertz_springs(delta, r[i], walls.E[k], walls.G[k])[0]
+            gx = fn * nx
+            gy = fn * ny
+            gz = fn * nz
+        _wall_reaction(i, k, g.f, sums, gx, gy, gz, lx, ly, lz, vwx, vwy, vwz)
+
+
+@njit(cache=True, inline="always", fastmath=_FAST)
+def _wall_sphere_yade(i, g, walls, sums, dt_inc):
+    """:func:`_wall_sphere` with Yade's box–sphere conventions: Hertz radius r/2 (the box counts as a
+    second sphere of radius r), incremental shear force (history walls.xi: force on the wall) rotated
+    with the wall's normal (walls.cur_prev: the planes one step earlier) and twisted by the mean spin
+    of sphere and wall; sums[k, 8] accumulates D_nc."""
+    x, v, w, r, tq, cur, prev, wmu, xiw = g.x, g.v, g.w, g.r, g.tq, walls.cur, walls.cur_prev, walls.mu, walls.xi
+    axis = walls.axis
+    for k in range(cur.shape[0]):
+        delta, nx, ny, nz = _wall_overlap(i, k, x, r, cur)
         if delta <= 0.0:
             if wmu[k] > 0.0:
                 xiw[i, k, 0] = 0.0
@@ -558,13 +609,8 @@ def _wall_sphere_yade(i, x, v, w, r, dt_inc, f, tq, cur, cur_prev, vel, axis, wm
                 xiw[i, k, 2] = 0.0
             continue
         a = r[i] - 0.5 * delta
-        lx = x[i, 0] - a * nx - cur[k, 6]
-        ly = x[i, 1] - a * ny - cur[k, 7]
-        lz = x[i, 2] - a * nz - cur[k, 8]
+        lx, ly, lz, vwx, vwy, vwz = _wall_point(i, k, x, a, nx, ny, nz, cur, walls.vel, axis)
         om = cur[k, 9]
-        vwx = vel[k, 0] + om * (axis[k, 1] * lz - axis[k, 2] * ly)
-        vwy = vel[k, 1] + om * (axis[k, 2] * lx - axis[k, 0] * lz)
-        vwz = vel[k, 2] + om * (axis[k, 0] * ly - axis[k, 1] * lx)
         if wmu[k] > 0.0:
             # body i = sphere, body j = wall, normal -n (sphere to wall), as in _wall_sphere
             vcx = v[i, 0] - a * (w[i, 1] * nz - w[i, 2] * ny)
@@ -573,13 +619,13 @@ def _wall_sphere_yade(i, x, v, w, r, dt_inc, f, tq, cur, cur_prev, vel, axis, wm
             ux = (vwx - vcx) * dt_inc
             uy = (vwy - vcy) * dt_inc
             uz = (vwz - vcz) * dt_inc
-            px, py, pz = cur_prev[k, 3], cur_prev[k, 4], cur_prev[k, 5]
-            dist_old = ((x[i, 0] - dt_inc * v[i, 0] - cur_prev[k, 0]) * px
-                        + (x[i, 1] - dt_inc * v[i, 1] - cur_prev[k, 1]) * py
-                        + (x[i, 2] - dt_inc * v[i, 2] - cur_prev[k, 2]) * pz)
+            px, py, pz = prev[k, 3], prev[k, 4], prev[k, 5]
+            dist_old = ((x[i, 0] - dt_inc * v[i, 0] - prev[k, 0]) * px
+                        + (x[i, 1] - dt_inc * v[i, 1] - prev[k, 1]) * py
+                        + (x[i, 2] - dt_inc * v[i, 2] - prev[k, 2]) * pz)
             spin = (w[i, 0] + om * axis[k, 0]) * px + (w[i, 1] + om * axis[k, 1]) * py + (w[i, 2] + om * axis[k, 2]) * pz
             fn, s0, s1, s2, dd, dn, _ = mindlin_incremental(
-                delta, r[i] - dist_old, 0.5 * r[i], wE[k], wG[k], wmu[k], -nx, -ny, -nz, -px, -py, -pz,
+                delta, r[i] - dist_old, 0.5 * r[i], walls.E[k], walls.G[k], wmu[k], -nx, -ny, -nz, -px, -py, -pz,
                 -0.5 * dt_inc * spin, ux, uy, uz, ux, uy, uz, xiw[i, k, 0], xiw[i, k, 1], xiw[i, k, 2])
             xiw[i, k, 0] = s0
             xiw[i, k, 1] = s1
@@ -593,34 +639,46 @@ def _wall_sphere_yade(i, x, v, w, r, dt_inc, f, tq, cur, cur_prev, vel, axis, wm
             tq[i, 1] += a * (nz * s0 - nx * s2)
             tq[i, 2] += a * (nx * s1 - ny * s0)
         else:
-            fn = (4.0 / 3.0) * wE[k] * math.sqrt(0.5 * r[i] * delta) * delta
+            fn = hertz_springs(delta, 0.5 * r[i], walls.E[k], walls.G[k])[0]
             gx = fn * nx
             gy = fn * ny
             gz = fn * nz
-        f[i, 0] += gx
-        f[i, 1] += gy
-        f[i, 2] += gz
-        sums[k, 0] -= gx
-        sums[k, 1] -= gy
-        sums[k, 2] -= gz
-        sums[k, 3] -= ly * gz - lz * gy
-        sums[k, 4] -= lz * gx - lx * gz
-        sums[k, 5] -= lx * gy - ly * gx
-        sums[k, 6] += gx * vwx + gy * vwy + gz * vwz
+        _wall_reaction(i, k, g.f, sums, gx, gy, gz, lx, ly, lz, vwx, vwy, vwz)
+
+
+@njit(cache=True)
+def _wall_totals(sums, wall_force, wall_moment):
+    """Copy per-wall sums into wall_force, wall_moment; return (dissipation, wall power, D_nc: the
+    sum of column 8 where sums has one, else 0)."""
+    diss = 0.0
+    power = 0.0
+    dnc = 0.0
+    for k in range(sums.shape[0]):
+        for a in range(3):
+            wall_force[k, a] = sums[k, a]
+            wall_moment[k, a] = sums[k, 3 + a]
+        power += sums[k, 6]
+        diss += sums[k, 7]
+    if sums.shape[1] > 8:
+        for k in range(sums.shape[0]):
+            dnc += sums[k, 8]
+    return diss, power, dnc
 
 
 @njit(cache=True, fastmath=_FAST)
-def wall_forces_yade(x, v, w, r, f, tq, cur, cur_prev, vel, axis, wmu, wE, wG, xiw, wall_force,
-                     wall_moment, dt_inc):
-    """:func:`wall_forces` with Yade's conventions. Returns (D_slip (J), wall power (W), D_nc (J))."""
-    sums = np.zeros((cur.shape[0], 9))
-    for i in range(x.shape[0]):
-        _wall_sphere_yade(i, x, v, w, r, dt_inc, f, tq, cur, cur_prev, vel, axis, wmu, wE, wG, xiw, sums)
-    diss, power = _wall_totals(sums, wall_force, wall_moment)
-    dnc = 0.0
-    for k in range(sums.shape[0]):
-        dnc += sums[k, 8]
-    return diss, power, dnc
+def wall_forces(g, walls, par, dt_inc):
+    """Add sphere–wall forces to g.f, g.tq; set walls.force/walls.moment (nw, 3) to the force exerted
+    by the grains on each wall and its moment about the wall's current pivot. Returns (dissipation
+    (J), power delivered by the walls to the grains (W), D_nc of Yade's conventions (J, else 0))."""
+    if par.yade:
+        sums = np.zeros((walls.cur.shape[0], 9))
+        for i in range(g.x.shape[0]):
+            _wall_sphere_yade(i, g, walls, sums, dt_inc)
+    else:
+        sums = np.zeros((walls.cur.shape[0], 8))
+        for i in range(g.x.shape[0]):
+            _wall_sphere(i, g, walls, sums, dt_inc)
+    return _wall_totals(sums, walls.force, walls.moment)
 
 
 # --------------------------------------------------------------------------------------------
@@ -744,47 +802,38 @@ def build_neighbour_list(x, r, skin, old_start, old_js, old_xi):
 # time stepping
 # --------------------------------------------------------------------------------------------
 @njit(cache=True)
-def compute_forces(x, v, w, r, m, f, tq, fd, tqd, start, js, xi, tr_start, tr_pair, fp, tp, dp,
-                   cur, wvel, waxis, wslip, wE, wG, xiw, wall_force, wall_moment,
-                   Estar, Gstar, slip, alpha, gravity, dt_inc, parallel):
-    """Total contact force/torque (f, tq), local damping force (fd, tqd) and gravity at the current
-    positions. Returns (friction dissipation (J), wall power (W))."""
-    f[:, :] = 0.0
-    tq[:, :] = 0.0
-    if parallel:
-        diss = pair_forces_parallel(x, v, w, r, start, js, xi, f, tq, Estar, Gstar, slip, dt_inc,
-                                    tr_start, tr_pair, fp, tp, dp)
+def compute_forces(g, pairs, walls, par, dt_inc):
+    """Total contact force/torque (g.f, g.tq), local damping force (g.fd, g.tqd) and gravity at the
+    current positions, with the history advanced over dt_inc (0: re-evaluation only). Returns
+    (friction dissipation (J), wall power (W), energy taken out by Yade's non-potential incremental
+    spring (J), 0 with the default conventions)."""
+    g.f[:, :] = 0.0
+    g.tq[:, :] = 0.0
+    x, v, w, r, f, tq, start, js, xi = g.x, g.v, g.w, g.r, g.f, g.tq, pairs.start, pairs.js, pairs.xi
+    E, G = par.Estar, par.Gstar
+    if par.yade:
+        if par.parallel:
+            diss, dnc = pair_forces_parallel_yade(x, v, w, r, start, js, xi, f, tq, E, G, par.mu, dt_inc,
+                                                  pairs.tr_start, pairs.tr_pair, pairs.fp, pairs.tp,
+                                                  pairs.dp, pairs.dq)
+        else:
+            diss, dnc = pair_forces_serial_yade(x, v, w, r, start, js, xi, f, tq, E, G, par.mu, dt_inc)
     else:
-        diss = pair_forces_serial(x, v, w, r, start, js, xi, f, tq, Estar, Gstar, slip, dt_inc)
-    dw, power = wall_forces(x, v, w, r, f, tq, cur, wvel, waxis, wslip, wE, wG, xiw, wall_force,
-                            wall_moment, dt_inc)
-    _gravity_and_damping(x, v, w, m, f, tq, fd, tqd, alpha, gravity)
-    return diss + dw, power
-
-
-@njit(cache=True)
-def compute_forces_yade(x, v, w, r, m, f, tq, fd, tqd, start, js, fs, tr_start, tr_pair, fp, tp, dp,
-                        dq, cur, cur_prev, wvel, waxis, wmu, wE, wG, fsw, wall_force, wall_moment,
-                        Estar, Gstar, mu, alpha, gravity, dt_inc, parallel):
-    """:func:`compute_forces` with Yade's conventions (fs, fsw: stored shear forces; cur_prev: the
-    wall planes one step earlier). Returns (friction dissipation (J), wall power (W), energy taken
-    out by the non-potential incremental spring (J))."""
-    f[:, :] = 0.0
-    tq[:, :] = 0.0
-    if parallel:
-        diss, dnc = pair_forces_parallel_yade(x, v, w, r, start, js, fs, f, tq, Estar, Gstar, mu, dt_inc,
-                                              tr_start, tr_pair, fp, tp, dp, dq)
-    else:
-        diss, dnc = pair_forces_serial_yade(x, v, w, r, start, js, fs, f, tq, Estar, Gstar, mu, dt_inc)
-    dw, power, dncw = wall_forces_yade(x, v, w, r, f, tq, cur, cur_prev, wvel, waxis, wmu, wE, wG, fsw,
-                                       wall_force, wall_moment, dt_inc)
-    _gravity_and_damping(x, v, w, m, f, tq, fd, tqd, alpha, gravity)
+        dnc = 0.0
+        if par.parallel:
+            diss = pair_forces_parallel(x, v, w, r, start, js, xi, f, tq, E, G, par.slip, dt_inc,
+                                        pairs.tr_start, pairs.tr_pair, pairs.fp, pairs.tp, pairs.dp)
+        else:
+            diss = pair_forces_serial(x, v, w, r, start, js, xi, f, tq, E, G, par.slip, dt_inc)
+    dw, power, dncw = wall_forces(g, walls, par, dt_inc)
+    _gravity_and_damping(g, par.alpha, par.gravity)
     return diss + dw, power, dnc + dncw
 
 
 @njit(cache=True)
-def _gravity_and_damping(x, v, w, m, f, tq, fd, tqd, alpha, gravity):
-    """Add gravity m g to f; set the Cundall local damping fd, tqd from the contact forces."""
+def _gravity_and_damping(g, alpha, gravity):
+    """Add gravity m g to g.f; set the Cundall local damping g.fd, g.tqd from the contact forces."""
+    x, v, w, m, f, tq, fd, tqd = g.x, g.v, g.w, g.m, g.f, g.tq, g.fd, g.tqd
     if gravity[0] != 0.0 or gravity[1] != 0.0 or gravity[2] != 0.0:
         for i in range(x.shape[0]):
             for a in range(3):
@@ -816,77 +865,108 @@ def _half_kick(v, w, f, tq, fd, tqd, inv_m, inv_I, h, damped):
 
 
 @njit(cache=True)
-def run_steps(n_steps, dt, x, v, w, r, m, inv_m, inv_I, f, tq, fd, tqd,
-              start, js, xi, tr_start, tr_pair, fp, tp, dp, x_build, skin,
-              wpoint, wnormal, wvel, wpivot, waxis, wtheta_m, womega, wt0, wslip, wE, wG, xiw,
-              wall_force, wall_moment, cur, Estar, Gstar, slip, alpha, gravity, acc, counters, parallel,
-              yade, mu, wmu, cur_prev, dq):
-    """Advance n_steps velocity-Verlet steps (translation + rotation).
+def _drift(x, v, x_build, dt):
+    """x += dt v. Returns the largest squared displacement since the last list build (m^2)."""
+    dmax2 = 0.0
+    for i in range(x.shape[0]):
+        d2 = 0.0
+        for a in range(3):
+            x[i, a] += dt * v[i, a]
+            e = x[i, a] - x_build[i, a]
+            d2 += e * e
+        dmax2 = max(dmax2, d2)
+    return dmax2
+
+
+@njit(cache=True)
+def rebuild_pairs(g, pairs, par):
+    """A new neighbour list at the current positions (history carried over, g.x_build updated;
+    new per-pair buffers for the parallel variant). Returns the new :class:`Pairs`."""
+    start, js, xi, tr_start, tr_pair = build_neighbour_list(g.x, g.r, par.skin, pairs.start, pairs.js,
+                                                            pairs.xi)
+    g.x_build[:, :] = g.x
+    fp, tp, dp, dq = pairs.fp, pairs.tp, pairs.dp, pairs.dq
+    if par.parallel:
+        fp = np.empty((js.shape[0], 3))
+        tp = np.empty((js.shape[0], 6))
+        dp = np.empty(js.shape[0])
+        if par.yade:
+            dq = np.empty(js.shape[0])
+    return Pairs(start, js, xi, tr_start, tr_pair, fp, tp, dp, dq)
+
+
+@njit(cache=True)
+def run_steps(n_steps, dt, g, pairs, walls, par, acc, counters):
+    """Advance n_steps velocity-Verlet steps (translation + rotation) of the records g
+    (:class:`Grains`), pairs (:class:`Pairs`), walls (:class:`WallState`) with the parameters par
+    (:class:`Params`).
 
     acc (float64[6]): t, dissipated_friction, dissipated_damping, work_walls, wall power at t,
     dissipated_incremental (Yade's conventions only). counters (int64[2]): step, number of
     neighbour-list rebuilds. Wall work is the trapezoidal integral of the wall power, the damping
     work is exact per half kick, friction dissipation is the spring energy removed by the Coulomb
-    return mapping. yade: Yade's conventions (:func:`compute_forces_yade`; mu, wmu: friction
-    coefficients; cur_prev, dq: work arrays). Returns the (possibly rebuilt) list arrays
-    (start, js, xi, tr_start, tr_pair, fp, tp, dp, dq).
+    return mapping. Returns the (possibly rebuilt) :class:`Pairs`.
     """
     h = 0.5 * dt
-    half_skin2 = 0.25 * skin * skin
-    damped = alpha > 0.0
+    half_skin2 = 0.25 * par.skin * par.skin
+    damped = par.alpha > 0.0
     for _ in range(n_steps):
-        acc[2] -= _half_kick(v, w, f, tq, fd, tqd, inv_m, inv_I, h, damped)
-        dmax2 = 0.0
-        for i in range(x.shape[0]):
-            d2 = 0.0
-            for a in range(3):
-                x[i, a] += dt * v[i, a]
-                e = x[i, a] - x_build[i, a]
-                d2 += e * e
-            dmax2 = max(dmax2, d2)
+        acc[2] -= _half_kick(g.v, g.w, g.f, g.tq, g.fd, g.tqd, g.inv_m, g.inv_I, h, damped)
+        dmax2 = _drift(g.x, g.v, g.x_build, dt)
         acc[0] = (counters[0] + 1) * dt
         if dmax2 > half_skin2:
-            start, js, xi, tr_start, tr_pair = build_neighbour_list(x, r, skin, start, js, xi)
-            x_build[:, :] = x
-            if parallel:
-                fp = np.empty((js.shape[0], 3))
-                tp = np.empty((js.shape[0], 6))
-                dp = np.empty(js.shape[0])
-                if yade:
-                    dq = np.empty(js.shape[0])
+            pairs = rebuild_pairs(g, pairs, par)
             counters[1] += 1
-        if yade:
-            cur_prev[:, :] = cur
-        wall_geometry(acc[0], wpoint, wnormal, wvel, wpivot, waxis, wtheta_m, womega, wt0, cur)
-        if yade:
-            diss, power, dnc = compute_forces_yade(
-                x, v, w, r, m, f, tq, fd, tqd, start, js, xi, tr_start, tr_pair, fp, tp, dp, dq, cur,
-                cur_prev, wvel, waxis, wmu, wE, wG, xiw, wall_force, wall_moment, Estar, Gstar, mu,
-                alpha, gravity, dt, parallel)
+        if par.yade:
+            walls.cur_prev[:, :] = walls.cur
+        wall_geometry(acc[0], walls)
+        diss, power, dnc = compute_forces(g, pairs, walls, par, dt)
+        if par.yade:
             acc[5] += dnc
-        else:
-            diss, power = compute_forces(x, v, w, r, m, f, tq, fd, tqd, start, js, xi, tr_start, tr_pair,
-                                         fp, tp, dp, cur, wvel, waxis, wslip, wE, wG, xiw, wall_force,
-                                         wall_moment, Estar, Gstar, slip, alpha, gravity, dt, parallel)
         acc[1] += diss
         acc[3] += h * (acc[4] + power)
         acc[4] = power
-        acc[2] -= _half_kick(v, w, f, tq, fd, tqd, inv_m, inv_I, h, damped)
+        acc[2] -= _half_kick(g.v, g.w, g.f, g.tq, g.fd, g.tqd, g.inv_m, g.inv_I, h, damped)
         counters[0] += 1
-    return start, js, xi, tr_start, tr_pair, fp, tp, dp, dq
+    return pairs
 
 
 # --------------------------------------------------------------------------------------------
 # measurements (evaluated from the state, without advancing it)
 # --------------------------------------------------------------------------------------------
+@njit(cache=True, inline="always")
+def _stored_contact(delta, Rstar, Estar, Gstar, slip, mu, h0, h1, h2, yade):
+    """A contact evaluated from its stored history h (no increment). Returns (F_n (N), c (the
+    tangential force on body j is c h), elastic normal and tangential energies (J), at the Coulomb
+    cap). Default: h = xi, c = -k_t; Yade's conventions: h = F_s, c = 1, F_n = F_n^H."""
+    fh, _, kt = hertz_springs(delta, Rstar, Estar, Gstar)
+    h2sum = h0 ** 2 + h1 ** 2 + h2 ** 2
+    un = hertz_energy(fh, delta)
+    if yade:
+        ut = 0.0
+        sliding = False
+        if mu > 0.0:
+            ut = shear_energy(h2sum, kt)
+            sliding = h2sum >= (mu * fh) ** 2 * (1.0 - 1e-9)
+        return fh, 1.0, un, ut, sliding
+    sliding = slip > 0.0 and h2sum >= (slip * delta) ** 2 * (1.0 - 1e-9)
+    return normal_force(fh, kt, h2sum, delta), -kt, un, 0.5 * kt * h2sum, sliding
+
+
 @njit(cache=True)
-def contact_state(x, r, start, js, xi, cur, wslip, wE, wG, xiw, Estar, Gstar, slip):
+def contact_state(g, pairs, walls, par):
     """Contacts at the current state. Returns (pair index of each sphere contact, sliding flag of
     each, wall-contact count per sphere, number of sliding wall contacts, elastic normal energy (J),
     elastic tangential energy (J), Love–Weber sum S (3, 3) in N m, compression positive):
 
         S = sum_pairs f_(i->j) (x) (x_j - x_i) + sum_walls f_(wall->i) (x) (x_i - x_c).
+
+    With Yade's conventions (par.yade) the histories are shear forces (on j, on the wall), the
+    sphere–wall Hertz radius is r/2, the elastic tangential energy |F_s|^2 / (2 k_s) and sliding is
+    |F_s| = mu F_n.
     """
+    x, r, start, js, xi, cur, xiw = g.x, g.r, pairs.start, pairs.js, pairs.xi, walls.cur, walls.xi
+    yade = par.yade
     n = x.shape[0]
     npair = js.shape[0]
     contact = np.zeros(npair, dtype=np.bool_)
@@ -908,101 +988,33 @@ def contact_state(x, r, start, js, xi, cur, wslip, wE, wG, xiw, Estar, Gstar, sl
                 continue
             contact[p] = True
             Rstar = r[i] * r[j] / (r[i] + r[j])
-            sq = math.sqrt(Rstar * delta)
-            fh = (4.0 / 3.0) * Estar * sq * delta
-            kt = 8.0 * Gstar * sq
-            xi2 = xi[p, 0] ** 2 + xi[p, 1] ** 2 + xi[p, 2] ** 2
-            un += 0.4 * fh * delta
-            ut += 0.5 * kt * xi2
-            if slip > 0.0 and xi2 >= (slip * delta) ** 2 * (1.0 - 1e-9):
-                slide[p] = True
-            fn = fh + 0.25 * kt * xi2 / delta
+            fn, c, dun, dut, sliding = _stored_contact(delta, Rstar, par.Estar, par.Gstar, par.slip, par.mu,
+                                                       xi[p, 0], xi[p, 1], xi[p, 2], yade)
+            un += dun
+            ut += dut
+            slide[p] = sliding
             for a in range(3):
-                fa = fn * b[a] / d - kt * xi[p, a]
-                for c in range(3):
-                    S[a, c] += fa * b[c]
+                fa = fn * b[a] / d + c * xi[p, a]
+                for q in range(3):
+                    S[a, q] += fa * b[q]
     for i in range(n):
         for k in range(cur.shape[0]):
-            nrm = cur[k, 3:6]
-            dist = (x[i, 0] - cur[k, 0]) * nrm[0] + (x[i, 1] - cur[k, 1]) * nrm[1] + (x[i, 2] - cur[k, 2]) * nrm[2]
-            delta = r[i] - dist
+            delta, _, _, _ = _wall_overlap(i, k, x, r, cur)
             if delta <= 0.0:
                 continue
+            nrm = cur[k, 3:6]
             nwall[i] += 1
-            sq = math.sqrt(r[i] * delta)
-            fh = (4.0 / 3.0) * wE[k] * sq * delta
-            kt = 8.0 * wG[k] * sq
-            xi2 = xiw[i, k, 0] ** 2 + xiw[i, k, 1] ** 2 + xiw[i, k, 2] ** 2
-            un += 0.4 * fh * delta
-            ut += 0.5 * kt * xi2
-            if wslip[k] > 0.0 and xi2 >= (wslip[k] * delta) ** 2 * (1.0 - 1e-9):
-                nws += 1
-            fn = fh + 0.25 * kt * xi2 / delta
+            Rstar = 0.5 * r[i] if yade else r[i]
+            fn, c, dun, dut, sliding = _stored_contact(delta, Rstar, walls.E[k], walls.G[k], walls.slip[k],
+                                                       walls.mu[k], xiw[i, k, 0], xiw[i, k, 1], xiw[i, k, 2],
+                                                       yade)
+            un += dun
+            ut += dut
+            nws += sliding
             a_i = r[i] - 0.5 * delta
             for a in range(3):
-                # force of the wall on the sphere: fn n - ft, ft = -kt xi (on the wall)
-                fa = fn * nrm[a] + kt * xiw[i, k, a]
-                for c in range(3):
-                    S[a, c] += fa * (a_i * nrm[c])
-    return contact, slide, nwall, nws, un, ut, S
-
-
-@njit(cache=True)
-def contact_state_yade(x, r, start, js, fs, cur, wmu, wE, wG, fsw, Estar, Gstar, mu):
-    """:func:`contact_state` with Yade's conventions (fs, fsw: stored shear forces on j and on the
-    walls; sphere–wall Hertz radius r/2; elastic tangential energy |F_s|^2 / (2 k_s); sliding at
-    |F_s| = mu F_n)."""
-    n = x.shape[0]
-    npair = js.shape[0]
-    contact = np.zeros(npair, dtype=np.bool_)
-    slide = np.zeros(npair, dtype=np.bool_)
-    nwall = np.zeros(n, dtype=np.int64)
-    S = np.zeros((3, 3))
-    un = 0.0
-    ut = 0.0
-    nws = 0
-    for i in range(n):
-        for p in range(start[i], start[i + 1]):
-            j = js[p]
-            b = np.empty(3)
-            for a in range(3):
-                b[a] = x[j, a] - x[i, a]
-            d = math.sqrt(b[0] ** 2 + b[1] ** 2 + b[2] ** 2)
-            delta = r[i] + r[j] - d
-            if delta <= 0.0:
-                continue
-            contact[p] = True
-            sq = math.sqrt(r[i] * r[j] / (r[i] + r[j]) * delta)
-            fn = (4.0 / 3.0) * Estar * sq * delta
-            f2 = fs[p, 0] ** 2 + fs[p, 1] ** 2 + fs[p, 2] ** 2
-            un += 0.4 * fn * delta
-            if mu > 0.0:
-                ut += 0.5 * f2 / (8.0 * Gstar * sq)
-                if f2 >= (mu * fn) ** 2 * (1.0 - 1e-9):
-                    slide[p] = True
-            for a in range(3):
-                fa = fn * b[a] / d + fs[p, a]
-                for c in range(3):
-                    S[a, c] += fa * b[c]
-    for i in range(n):
-        for k in range(cur.shape[0]):
-            nrm = cur[k, 3:6]
-            dist = (x[i, 0] - cur[k, 0]) * nrm[0] + (x[i, 1] - cur[k, 1]) * nrm[1] + (x[i, 2] - cur[k, 2]) * nrm[2]
-            delta = r[i] - dist
-            if delta <= 0.0:
-                continue
-            nwall[i] += 1
-            sq = math.sqrt(0.5 * r[i] * delta)
-            fn = (4.0 / 3.0) * wE[k] * sq * delta
-            f2 = fsw[i, k, 0] ** 2 + fsw[i, k, 1] ** 2 + fsw[i, k, 2] ** 2
-            un += 0.4 * fn * delta
-            if wmu[k] > 0.0:
-                ut += 0.5 * f2 / (8.0 * wG[k] * sq)
-                if f2 >= (wmu[k] * fn) ** 2 * (1.0 - 1e-9):
-                    nws += 1
-            a_i = r[i] - 0.5 * delta
-            for a in range(3):
-                fa = fn * nrm[a] - fsw[i, k, a]
-                for c in range(3):
-                    S[a, c] += fa * (a_i * nrm[c])
+                # force of the wall on the sphere: fn n - (tangential force on the wall)
+                fa = fn * nrm[a] - c * xiw[i, k, a]
+                for q in range(3):
+                    S[a, q] += fa * (a_i * nrm[q])
     return contact, slide, nwall, nws, un, ut, S

@@ -65,6 +65,33 @@ def p_wave_modulus(E: float, nu: float) -> float:
     return E * (1.0 - nu) / ((1.0 + nu) * (1.0 - 2.0 * nu))
 
 
+def time_step(r_min: float, E: float, nu: float, rho: float, dt_factor: float) -> float:
+    """The paper's time step dt = c_dt r_min / sqrt(M_p / rho) (s): c_dt = dt_factor times the
+    P-wave transit time across the smallest grain radius r_min (m); E (Pa), nu, rho (kg/m^3).
+    Stable up to c_dt = :func:`dem.rayleigh_dt_factor` (nu).
+
+    >>> round(time_step(1e-3, 210e9, 0.27, 7850.0, 1.0) * 1e9)  # steel, r = 1 mm: 173 ns
+    173
+    """
+    return dt_factor * r_min / np.sqrt(p_wave_modulus(E, nu) / rho)
+
+
+def two_body_time_step(k_n, k_t, inv_m, factor: float) -> float:
+    """dt = factor min over contacts of 2 / omega_c (s), omega_c the larger of a contact's normal and
+    tangential two-body frequencies: omega_n^2 = k_n (1/m_i + 1/m_j), omega_t^2 = 3.5 k_t
+    (1/m_i + 1/m_j) (the tangential spring also turns both spheres, I = 2/5 m r^2). k_n, k_t (N/m)
+    and inv_m = 1/m_i + 1/m_j (1/kg; a wall has infinite mass) per contact, floats or arrays.
+    factor = 1 is the velocity-Verlet limit of an isolated contact. inf without contacts.
+
+    >>> round(two_body_time_step(1e6, 1e5, 2.0, 1.0) * 1e3, 3)  # omega = sqrt(2e6) 1/s: 1.414 ms
+    1.414
+    """
+    omega2 = np.maximum(k_n, 3.5 * np.asarray(k_t)) * inv_m
+    if omega2.size == 0:
+        return float("inf")
+    return float(factor * 2.0 / np.sqrt(float(np.max(omega2))))
+
+
 def pressure_estimate(phi: float, E: float, nu: float) -> float:
     """Rough confining pressure P = k_n A (phi - phi_c)^(3/2) (Pa) expected at volume fraction ``phi``.
 

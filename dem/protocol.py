@@ -255,7 +255,7 @@ class ShearResult:
 
 def time_step(r_min: float, E: float, nu: float, rho: float, dt_factor: float) -> float:
     """dt = c_dt r_min / sqrt(M_p / rho) (s), the paper's time of flight across the smallest grain."""
-    return dt_factor * r_min / np.sqrt(measure.p_wave_modulus(E, nu) / rho)
+    return measure.time_step(r_min, E, nu, rho, dt_factor)
 
 
 def estimate_cost(inputs: ShearInputs, r_min: float, r_mean: float, n: int, box_side: float,
@@ -308,13 +308,14 @@ def hertz_pair_time_step(force: float, r: float, E: float, nu: float, rho: float
     290
     """
     from dem.bodies import effective_moduli
+    from dem.kernels import hertz_springs
 
     Estar, Gstar = effective_moduli(E, nu, E, nu)
     Rstar = 0.5 * r
     delta = (0.75 * force / (Estar * np.sqrt(Rstar))) ** (2.0 / 3.0)
-    sq = np.sqrt(Rstar * delta)
+    _, k_n, k_t = hertz_springs.py_func(delta, Rstar, Estar, Gstar)
     mass = rho * 4.0 / 3.0 * np.pi * r**3
-    return float(factor * 2.0 / np.sqrt(max(2.0 * Estar * sq, 3.5 * 8.0 * Gstar * sq) * 2.0 / mass))
+    return measure.two_body_time_step(k_n, k_t, 2.0 / mass, factor)
 
 
 #: Design contact force of the preparation's time step, in units of the mean contact force

@@ -9,6 +9,7 @@ import numpy as np
 
 from constitutive.files import write_atomic
 from dem.bodies import Material, Particles, Walls, effective_moduli
+from dem.measure import time_step, two_body_time_step
 
 CHECKPOINT_FORMAT = 1
 
@@ -70,7 +71,7 @@ class Simulation:
                 f"for nu={material.nu}), got {dt_factor!r}")
         self.material = material
         self.dt_factor = dt_factor
-        self.dt = dt_factor * float(particles.r.min()) / math.sqrt(material.M_p / material.rho)
+        self.dt = float(time_step(float(particles.r.min()), material.E, material.nu, material.rho, dt_factor))
         self.parallel = bool(parallel)
         n = particles.n
         self.x = particles.x.copy()
@@ -140,27 +141,35 @@ class Simulation:
         self.dq = np.zeros(npair if self.yade else 0)
         self.cur_prev = self.cur.copy()
 
+    def records(self):
+        """The compiled kernels' records over this object's arrays, (grains, pairs, walls, params):
+        :class:`dem.kernels.Grains`, :class:`~dem.kernels.Pairs`, :class:`~dem.kernels.WallState`,
+        :class:`~dem.kernels.Params`. No copies: the kernels update the state in place.
+
+        Example: ``dem.kernels.contact_state(*sim.records())``  # what :meth:`measure` reads
+        """
+        from dem import kernels
+
+        grains = kernels.Grains(self.x, self.v, self.w, self.r, self.m, 1.0 / self.m, 1.0 / self.I, self.f,
+                                self.tq, self.fd, self.tqd, self.x_build)
+        pairs = kernels.Pairs(self.start, self.js, self.xi, self.tr_start, self.tr_pair, self.fp, self.tp,
+                              self.dp, self.dq)
+        walls = kernels.WallState(self.wpoint, self.wnormal, self.wvel, self.wpivot, self.waxis, self.wtheta_m,
+                                  self.womega, self.wt0, self.wmu, self.wslip, self.wE, self.wG, self.xiw,
+                                  self.wall_force, self.wall_moment, self.cur, self.cur_prev)
+        params = kernels.Params(self.Estar, self.Gstar, self.slip, self.material.mu, self._alpha, self.gravity,
+                                self.skin, self.yade, self.parallel)
+        return grains, pairs, walls, params
+
     def _evaluate(self, dt_inc: float):
         """Forces at the current state (no history increment when dt_inc = 0)."""
         from dem import kernels
 
-        kernels.wall_geometry(self.t, self.wpoint, self.wnormal, self.wvel, self.wpivot, self.waxis,
-                              self.wtheta_m, self.womega, self.wt0, self.cur)
+        grains, pairs, walls, params = self.records()
+        kernels.wall_geometry(self.t, walls)
         if self.yade:
             self.cur_prev[:] = self.cur
-            _, self._power, _ = kernels.compute_forces_yade(
-                self.x, self.v, self.w, self.r, self.m, self.f, self.tq, self.fd, self.tqd, self.start,
-                self.js, self.xi, self.tr_start, self.tr_pair, self.fp, self.tp, self.dp, self.dq, self.cur,
-                self.cur_prev, self.wvel, self.waxis, self.wmu, self.wE, self.wG, self.xiw,
-                self.wall_force, self.wall_moment, self.Estar, self.Gstar, self.material.mu, self._alpha,
-                self.gravity, dt_inc, self.parallel)
-            return
-        _, self._power = kernels.compute_forces(
-            self.x, self.v, self.w, self.r, self.m, self.f, self.tq, self.fd, self.tqd, self.start,
-            self.js, self.xi, self.tr_start, self.tr_pair, self.fp, self.tp, self.dp, self.cur,
-            self.wvel, self.waxis, self.wslip, self.wE, self.wG, self.xiw, self.wall_force,
-            self.wall_moment, self.Estar, self.Gstar, self.slip, self._alpha, self.gravity,
-            dt_inc, self.parallel)
+        _, self._power, _ = kernels.compute_forces(grains, pairs, walls, params, dt_inc)
 
     @property
     def yade(self) -> bool:
@@ -294,38 +303,36 @@ class Simulation:
 
         Returns ``(k_n, k_t, inv_m)`` for sphere-sphere contacts then sphere-wall contacts:
         k_n = dF_n/d delta = 2 E* sqrt(R* delta), k_t = 8 G* sqrt(R* delta) (N/m, the Hertz-Mindlin
-        springs of :func:`dem.kernels.hertz_mindlin`), and inv_m = 1/m_i + 1/m_j (1/kg; a wall
+        springs of :func:`dem.kernels.hertz_springs`), and inv_m = 1/m_i + 1/m_j (1/kg; a wall
         has infinite mass).
         """
+        from dem.kernels import hertz_springs
+
+        springs = hertz_springs.py_func  # the compiled kernels' formula, on arrays
         i, j, _, _ = self.contacts()
         d = np.linalg.norm(self.x[j] - self.x[i], axis=1)
         delta = np.maximum(self.r[i] + self.r[j] - d, 0.0)
-        sq = np.sqrt(self.r[i] * self.r[j] / (self.r[i] + self.r[j]) * delta)
-        kn = [2.0 * self.Estar * sq]
-        kt = [8.0 * self.Gstar * sq]
+        _, k_n, k_t = springs(delta, self.r[i] * self.r[j] / (self.r[i] + self.r[j]), self.Estar, self.Gstar)
+        kn = [k_n]
+        kt = [k_t]
         inv_m = [1.0 / self.m[i] + 1.0 / self.m[j]]
         points, normals, _ = self.wall_planes()
         for k in range(points.shape[0]):
             delta_w = self.r - np.einsum("ij,j->i", self.x - points[k], normals[k])
             touch = delta_w > 0.0
-            sq_w = np.sqrt(self.r[touch] * delta_w[touch])
-            kn.append(2.0 * self.wE[k] * sq_w)
-            kt.append(8.0 * self.wG[k] * sq_w if self.wmu[k] > 0.0 else np.zeros_like(sq_w))
+            _, k_n, k_t = springs(delta_w[touch], self.r[touch], self.wE[k], self.wG[k])
+            kn.append(k_n)
+            kt.append(k_t if self.wmu[k] > 0.0 else np.zeros_like(k_t))
             inv_m.append(1.0 / self.m[touch])
         return np.concatenate(kn), np.concatenate(kt), np.concatenate(inv_m)
 
     def contact_time_step(self, factor: float) -> float:
         """dt = factor * min over contacts of 2 / omega_c (s), with omega_c the larger of the
-        contact's normal and tangential two-body frequencies: omega_n^2 = k_n (1/m_i + 1/m_j),
-        omega_t^2 = 3.5 k_t (1/m_i + 1/m_j) (the tangential spring also turns both spheres,
-        I = 2/5 m r^2). factor = 1 is the velocity-Verlet limit of an isolated contact; a packing,
-        whose particles carry several contacts, needs less (docs/dem-engine.md: measured). Returns
-        inf without contacts."""
-        kn, kt, inv_m = self.contact_stiffness()
-        if kn.size == 0:
-            return math.inf
-        omega2 = np.maximum(kn, 3.5 * kt) * inv_m
-        return float(factor * 2.0 / math.sqrt(float(omega2.max())))
+        contact's normal and tangential two-body frequencies (:func:`dem.measure.two_body_time_step`
+        of :meth:`contact_stiffness`). factor = 1 is the velocity-Verlet limit of an isolated
+        contact; a packing, whose particles carry several contacts, needs less (docs/dem-engine.md:
+        measured). Returns inf without contacts."""
+        return two_body_time_step(*self.contact_stiffness(), factor)
 
     # ---------------------------------------------------------------- stepping
     def run(self, n_steps: int) -> None:
@@ -337,15 +344,9 @@ class Simulation:
             raise ValueError(f"n_steps must be >= 0, got {n_steps}")
         if n_steps == 0:
             return
-        (self.start, self.js, self.xi, self.tr_start, self.tr_pair, self.fp, self.tp,
-         self.dp, self.dq) = kernels.run_steps(
-            n_steps, self.dt, self.x, self.v, self.w, self.r, self.m, 1.0 / self.m, 1.0 / self.I,
-            self.f, self.tq, self.fd, self.tqd, self.start, self.js, self.xi, self.tr_start,
-            self.tr_pair, self.fp, self.tp, self.dp, self.x_build, self.skin, self.wpoint,
-            self.wnormal, self.wvel, self.wpivot, self.waxis, self.wtheta_m, self.womega, self.wt0,
-            self.wslip, self.wE, self.wG, self.xiw, self.wall_force, self.wall_moment, self.cur,
-            self.Estar, self.Gstar, self.slip, self._alpha, self.gravity, self.acc,
-            self.counters, self.parallel, self.yade, self.material.mu, self.wmu, self.cur_prev, self.dq)
+        grains, pairs, walls, params = self.records()
+        (self.start, self.js, self.xi, self.tr_start, self.tr_pair, self.fp, self.tp, self.dp,
+         self.dq) = kernels.run_steps(n_steps, self.dt, grains, pairs, walls, params, self.acc, self.counters)
 
     # ---------------------------------------------------------------- measurements
     def contacts(self):
@@ -359,12 +360,8 @@ class Simulation:
     def _contact_state(self):
         from dem import kernels
 
-        if self.yade:
-            return kernels.contact_state_yade(self.x, self.r, self.start, self.js, self.xi, self.cur, self.wmu,
-                                              self.wE, self.wG, self.xiw, self.Estar, self.Gstar,
-                                              self.material.mu)
-        return kernels.contact_state(self.x, self.r, self.start, self.js, self.xi, self.cur, self.wslip,
-                                     self.wE, self.wG, self.xiw, self.Estar, self.Gstar, self.slip)
+        grains, pairs, walls, params = self.records()
+        return kernels.contact_state(grains, pairs, walls, params)
 
     def contact_count(self) -> np.ndarray:
         """Number of contacts (spheres and walls) of each sphere."""

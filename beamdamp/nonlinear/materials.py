@@ -90,6 +90,9 @@ def build_file(params: dict, path: str, base_dir=None) -> Material:
                              "leave P out or use a file calibrated over pressures")
     P_used = P if P is not None else getattr(law, "P", None)
     warnings = validity_warnings(validity, None, P_used, f"the calibration in {file.name}")
+    # what the fit itself said of its law (a misfit above its limit, one seed only, offset loops)
+    # holds for every result computed with it
+    warnings += [f"{file.name}: {w}" for w in (info.get("calibration") or {}).get("warnings", [])]
     return Material("file", law, density, None,
                     {**params, "law": describe_law(law), "source": str(file), "density_used": density,
                      "fit": info.get("fit", {}), "provenance": info.get("provenance", {}),

@@ -195,3 +195,15 @@ def test_nonlinear_frf_scene(tmp_path):
     assert abs(chk["difference"]) < 0.1
     with pytest.raises(ValueError, match="analysis.force"):
         beamdamp.runner.run(small_scene({"type": "frf", "f_min": 50, "f_max": 110}), tmp_path / "g")
+
+
+def test_granular_cantilever_grains_uses_the_campaign_law_and_says_its_limits(tmp_path):
+    """The from-grains example: the core is the campaign's Masing law (density from the DEM
+    packings), and the summary carries the fit's own warnings and the strain-range check."""
+    s = run("granular_cantilever_grains.toml", tmp_path)
+    assert s["law"]["material_model"] == "file" and s["law"]["class"] == "MasingLaw"
+    text = "\n".join(s["warnings"])
+    assert "glass_beads_30kPa_material.toml: " in text and "one seed" in text
+    eta = [c["loss_factor"] for c in s["modes"][0]["curve"]]
+    assert all(b > a for a, b in zip(eta, eta[1:]))          # Masing: damping grows with amplitude
+    assert s["modes"][0]["curve"][0]["loss_factor"] < 0.01 < s["modes"][0]["curve"][-1]["loss_factor"]

@@ -9,7 +9,7 @@ Models registered here (others register theirs with ``beamdamp.scene.register_ma
 - ``elastic``: ``G`` (Pa), or ``E`` and ``nu`` (then G = E / (2 (1 + nu))); ``E`` also makes it
   usable as a face; ``density``. Law: ``constitutive.LinearElastic(G)``.
 - ``viscoelastic``: constant complex shear modulus G* = G (1 + i eta): ``G`` (Pa), ``eta`` (loss
-  factor, >= 0), ``density``. Law: ``constitutive.Viscoelastic(G, eta)``. Core only.
+  factor, >= 0), ``density``, ``nu`` (Poisson's ratio, constant; required by ``plane2d``). Law: ``constitutive.Viscoelastic(G, eta)``. Core only.
 
 Example::
 
@@ -123,6 +123,8 @@ register_material_model(
     {
         "G": Key("float", check=positive, doc="storage shear modulus G', Pa"),
         "eta": Key("float", check=nonnegative, doc="loss factor G''/G'"),
+        "nu": Key("float", None, in_range(-1.0, 0.5, lo_open=True, hi_open=True),
+                  "Poisson's ratio, constant (required by model.kind = \"plane2d\")"),
         "density": Key("float", check=nonnegative, doc="kg/m^3"),
     },
     build_viscoelastic,

@@ -42,6 +42,8 @@ def prepare_outdir(outdir: str | Path, force: bool = False, resume: bool = False
 def model_description(scene: Scene, beam) -> str:
     """One line saying which model produced the numbers (``summary["fidelity"]["model"]``)."""
     kind = scene.model["kind"]
+    if hasattr(beam, "description"):        # a model kind that describes itself (plane2d)
+        return f"{kind}: {MODELS[kind].doc}; {beam.description()}; core law {scene.core.model}"
     return (f"{kind}: {MODELS[kind].doc}; {beam.n_elements} elements, {beam.n} dofs, "
             f"face rotary inertia {'on' if beam.rotary_inertia else 'off'}; core law "
             f"{scene.core.model} (linear, exact complex modulus)"
@@ -98,7 +100,9 @@ def run(scene: Scene | dict | str | Path, outdir: str | Path | None = None, forc
 
 
 def header_model(scene: Scene, beam) -> dict:
-    """The ``model`` entry of summary.json."""
+    """The ``model`` entry of summary.json (a model kind may give its own: ``summary_model()``)."""
+    if hasattr(beam, "summary_model"):
+        return {"kind": scene.model["kind"], **beam.summary_model()}
     return {
         "kind": scene.model["kind"],
         "elements": beam.n_elements,

@@ -44,6 +44,7 @@ PLUGIN_MODULES: list[str] = [
     "beamdamp.nonlinear.materials",
     "beamdamp.nonlinear.transient",
     "beamdamp.nonlinear.analyses",
+    "beamdamp.plane2d.scene",
 ]
 
 REQUIRED = object()

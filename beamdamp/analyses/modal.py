@@ -181,6 +181,9 @@ def solve_modes(beam, G_q, n_modes: int) -> Modes:
     (``banded_solver``).  Refuses (ValueError naming ``model.elements``) a mesh whose round-off
     error would exceed ROUNDOFF_LIMIT (``check_roundoff``) and any non-physical mode (f <= 0, or a
     negative loss factor with a passive core)."""
+    own = getattr(beam, "solve_modes", None)
+    if own is not None:             # a model kind with its own eigen-solver (plane2d: Plane2D.solve_modes)
+        return own(G_q, n_modes)
     if int(n_modes) != n_modes or n_modes < 1:
         raise ValueError(f"modes must be an integer >= 1 (got {n_modes})")
     K = beam.stiffness(G_q)
@@ -318,7 +321,7 @@ def linear_modal(scene, beam, outdir: Path) -> dict:
         "core_modulus_pa": {"storage": float(G_q.real.mean()), "loss": float(G_q.imag.mean())},
         "rigid_modes": {
             "count": beam.rigid_modes.shape[1],
-            "description": RIGID_DESCRIPTION.get(beam.support, "none"),
+            "description": getattr(beam, "rigid_description", None) or RIGID_DESCRIPTION.get(beam.support, "none"),
             "note": "zero-frequency motions left by the support; excluded from modes",
         },
         "modes": entries,

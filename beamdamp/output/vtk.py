@@ -133,9 +133,32 @@ def write_vtu(path: Path, beam, u, G_q=None, core_data=None, cell_data=None, poi
     return Path(path)
 
 
+def write_plane2d_vtu(path: Path, model, u) -> Path:
+    """One ``.vtu`` of a ``plane2d`` model (``beamdamp.plane2d.model.Plane2D``): its own mesh, one
+    9-node ``quad9`` cell per element at the scalar dofs (``basis.doflocs``, at (x, 0, z)), point
+    data ``displacement`` (u, 0, w) in m (``displacement_imag`` for complex shapes), cell data
+    ``layer`` (0 bottom, 1 core, 2 top)."""
+    import meshio
+
+    x, z = model.basis.doflocs
+    points = np.column_stack([x, np.zeros_like(x), z])
+    ux, wz = model.displacements(u)
+    disp = np.column_stack([ux, np.zeros_like(ux), wz])
+    points_out = {"displacement": np.ascontiguousarray(disp.real)}
+    if np.iscomplexobj(disp):
+        points_out["displacement_imag"] = np.ascontiguousarray(disp.imag)
+    cells = np.ascontiguousarray(model.basis.element_dofs.T)   # 4 corners, 4 edge midpoints, centre: VTK's order
+    meshio.write(str(path), meshio.Mesh(points, [("quad9", cells)], point_data=points_out,
+                                        cell_data={"layer": [model.element_layer.astype(np.int32)]}))
+    return Path(path)
+
+
 def normalise_shape(beam, u):
     """Scale a (complex) shape so that its largest displacement component (|w|, or |u_b|, |u_t|
-    for an axial mode) is 1 and real (dimensionless shape, written in m)."""
+    for an axial mode) is 1 and real (dimensionless shape, written in m); a model kind with its
+    own ``normalise_shape`` (plane2d) scales it so."""
+    if hasattr(beam, "normalise_shape"):
+        return beam.normalise_shape(u)
     x = np.linspace(0.0, beam.length, 4 * beam.n_elements + 1)
     samples = np.concatenate([beam.field_operator(f, x) @ u for f in ("w", "u_b", "u_t")])
     shape = u / samples[np.argmax(np.abs(samples))]
@@ -151,7 +174,10 @@ def write_series(outdir: Path, name: str, beam, vectors, labels, steps, G_q=None
     for j, (label, step) in enumerate(zip(labels, steps)):
         u = vectors[:, j]
         u = normalise_shape(beam, u) if normalise else u
-        files.append(write_vtu(folder / f"{label}.vtu", beam, u, G_q))
+        if hasattr(beam, "basis"):              # plane2d: its own 2D mesh
+            files.append(write_plane2d_vtu(folder / f"{label}.vtu", beam, u))
+        else:
+            files.append(write_vtu(folder / f"{label}.vtu", beam, u, G_q))
         entries.append((float(step), f"{name}/{label}.vtu"))
     files.append(write_pvd(Path(outdir) / f"{name}.pvd", entries))
     return files

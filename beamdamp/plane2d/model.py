@@ -278,6 +278,49 @@ class Plane2D:
         return {"EI_layers": EI0, "mass_per_length": b * sum(la.density * la.thickness for la in self.layers)}
 
 
+    # ------------------------------------------------------- what a scene's analyses ask
+    RIGID_DESCRIPTION = {"simply-supported": "axial translation",
+                         "free-free": "two translations and the in-plane rotation"}
+
+    @property
+    def rigid_description(self) -> str:
+        """The zero-frequency motions the support leaves (summary.json ``rigid_modes``)."""
+        return self.RIGID_DESCRIPTION.get(self.support, "none")
+
+    def solve_modes(self, G_q, n_modes: int):
+        """``solve_modes(self, n_modes, G_core)`` with the core modulus ``G_q`` (Pa) of
+        ``beamdamp.analyses.core_modulus``: one value, or one per core point (uniform values are
+        passed as one, so that the matrices are not re-assembled)."""
+        G_q = np.asarray(G_q)
+        if G_q.ndim and G_q.size and np.all(G_q == G_q.flat[0]):
+            G_q = G_q.flat[0]
+        return solve_modes(self, n_modes, G_core=G_q[()] if np.ndim(G_q) == 0 else G_q)
+
+    def summary_model(self) -> dict:
+        """The ``model`` entry of summary.json (besides ``kind``)."""
+        return {"plane": self.plane, "elements": self.n_elements, "layer_elements": list(self.layer_elements),
+                "dofs": int(self.n), "core_points": int(self.x_core.size), "support": self.support}
+
+    def description(self) -> str:
+        return (f"{self.n_elements} x ({' + '.join(map(str, self.layer_elements))}) biquadratic elements, "
+                f"{self.n} dofs, plane {self.plane}")
+
+    def normalise_shape(self, u: np.ndarray) -> np.ndarray:
+        """``u`` scaled so that its largest displacement component (u or w, any dof) is 1 and real."""
+        full = self.expand(u)
+        shape = u / full[np.argmax(np.abs(full))]
+        return shape.real if np.allclose(np.imag(shape), 0.0) else shape
+
+    def deflection_operator(self, x: np.ndarray) -> sp.csr_matrix:
+        """(len(x), n) sparse: w at (x, mid-height of the core) from the free dofs (interpolation
+        of the element, ``Basis.probes``)."""
+        z_mid = 0.5 * (self.z_interfaces[self.core] + self.z_interfaces[self.core + 1])
+        x = np.clip(np.asarray(x, dtype=float), 0.0, self.length)
+        P = self.basis.probes(np.vstack([x, np.full_like(x, z_mid)]))          # (len(x), N)
+        W = sp.hstack([sp.csr_matrix(P.shape), P]).tocsc()                      # [u | w] -> w
+        return W[:, self.free_dofs].tocsr()
+
+
 def _positive(name: str, value: float) -> float:
     value = float(value)
     if not (math.isfinite(value) and value > 0):

@@ -1,0 +1,102 @@
+"""The ``plane2d`` model kind of a scene: ``[model] kind = "plane2d"`` builds a ``Plane2D``.
+
+Scene keys (``[model]``): ``plane`` = "stress" (default: a narrow beam, sigma_yy = 0) or "strain"
+(a wide plate), ``elements`` along x (default 100) and ``layer_elements`` = [bottom, core, top]
+(default [2, 4, 2]): the defaults of docs/plane2d.md's convergence study (f and eta within 0.07 % of
+the exact strip on the lowest 10 modes of a thick and a thin sandwich, L = 0.2 m).
+
+Layers (SI): faces isotropic elastic, G_f = E/2(1 + nu) from the face material's E and nu (nu =
+E/2G - 1 when it gives E and G); the core elastic or viscoelastic, G* = G(1 + i eta) (the law's
+``complex_modulus(0)``) with a constant Poisson's ratio ``materials.NAME.nu`` (required here).
+Refused in one line: a granular (history-dependent) core, a core law other than elastic or
+viscoelastic, an analysis other than ``modal``, and the beam1d-only modal options ``mse`` and
+``amplitudes``.
+
+Example (TOML)::
+
+    [materials.foam]
+    model = "viscoelastic"
+    G = 0.2e6
+    eta = 0.3
+    nu = 0.45
+    density = 1000
+    [model]
+    kind = "plane2d"
+    plane = "stress"
+"""
+
+from __future__ import annotations
+
+from beamdamp.plane2d.exact import PLANES, Layer
+from beamdamp.plane2d.model import (DEFAULT_CORE_ELEMENTS, DEFAULT_ELEMENTS, DEFAULT_LAYER_ELEMENTS,
+                                    Plane2D)
+from beamdamp.scene import Key, _elements_check, _material_path, one_of, register_model
+
+DEFAULT_SCENE_LAYER_ELEMENTS = [DEFAULT_LAYER_ELEMENTS, DEFAULT_CORE_ELEMENTS, DEFAULT_LAYER_ELEMENTS]
+ANALYSES = ("modal",)
+LINEAR_CORES = ("elastic", "viscoelastic")
+
+
+def _layer_elements_check(value) -> str | None:
+    ok = (isinstance(value, list) and len(value) == 3
+          and all(isinstance(n, int) and not isinstance(n, bool) and 1 <= n <= 1000 for n in value))
+    return None if ok else "must be a list of three integers in [1, 1000]: [bottom, core, top]"
+
+
+def _poisson(material, path: str, role: str) -> float:
+    nu = (material.params or {}).get("nu")
+    if nu is None and role == "face" and material.E is not None and (material.params or {}).get("G"):
+        nu = material.E / (2.0 * material.params["G"]) - 1.0           # E and G given
+    if nu is None:
+        raise ValueError(f"{path}.nu is required by model.kind = \"plane2d\" (Poisson's ratio of the {role}, "
+                         "in (-1, 0.5); constant)")
+    return float(nu)
+
+
+def plane2d_layers(scene) -> list[Layer]:
+    """[bottom, core, top] ``Layer`` of ``scene`` (module docstring for what each takes)."""
+    tables = {which: scene.raw.get("layers", {}).get(which, {}) for which in ("bottom", "core", "top")}
+    core_path = _material_path(scene.layers, "core", tables)
+    if scene.core.model not in LINEAR_CORES:
+        raise ValueError(f"{core_path}: plane2d supports elastic and viscoelastic cores (model = "
+                         f"{scene.core.model!r}); granular cores: beam1d")
+    layers = []
+    for which in ("bottom", "core", "top"):
+        material, path = scene.materials[scene.layers[which].material], _material_path(scene.layers, which, tables)
+        h = scene.layers[which].thickness
+        if which == "core":
+            G = complex(scene.core.law.complex_modulus(0.0))
+            layers.append(Layer(h, G if G.imag else G.real, _poisson(material, path, "core"), material.density))
+        else:
+            layers.append(Layer.from_E(h, E=material.E, nu=_poisson(material, path, "face"),
+                                       density=material.density))
+    return layers
+
+
+def build_plane2d(scene) -> Plane2D:
+    """The ``plane2d`` model of ``scene``: ``Plane2D`` with the scene's geometry, support, layers
+    (``plane2d_layers``), ``plane``, ``elements`` and ``layer_elements``."""
+    analysis = scene.analysis
+    if analysis["type"] not in ANALYSES:
+        raise ValueError(f"analysis.type = {analysis['type']!r}: model.kind = \"plane2d\" supports "
+                         f"{', '.join(map(repr, ANALYSES))} for now; use beam1d")
+    for key in ("mse", "amplitudes"):
+        if analysis.get(key):
+            raise ValueError(f"analysis.{key}: beam1d only for now (plane2d gives the complex modes themselves)")
+    model = scene.model
+    return Plane2D(length=scene.beam["length"], width=scene.beam["width"], layers=plane2d_layers(scene),
+                   support=scene.beam["support"], plane=model["plane"], n_elements=model["elements"],
+                   layer_elements=model["layer_elements"], core=1)
+
+
+register_model(
+    "plane2d",
+    {
+        "plane": Key("str", "stress", one_of(*PLANES), "stress (narrow beam, default) or strain (wide plate)"),
+        "elements": Key("int", DEFAULT_ELEMENTS, _elements_check, "biquadratic elements along the length"),
+        "layer_elements": Key("any", DEFAULT_SCENE_LAYER_ELEMENTS, _layer_elements_check,
+                              "elements through [bottom, core, top]"),
+    },
+    build_plane2d,
+    "plane x-z section, every layer meshed through its thickness (9-node quadrilaterals, scikit-fem)",
+)

@@ -137,7 +137,9 @@ def write_plane2d_vtu(path: Path, model, u) -> Path:
     """One ``.vtu`` of a ``plane2d`` model (``beamdamp.plane2d.model.Plane2D``): its own mesh, one
     9-node ``quad9`` cell per element at the scalar dofs (``basis.doflocs``, at (x, 0, z)), point
     data ``displacement`` (u, 0, w) in m (``displacement_imag`` for complex shapes), cell data
-    ``layer`` (0 bottom, 1 core, 2 top)."""
+    ``layer`` (0 bottom, 1 core, 2 top) and, per element (``Plane2D.cell_fields``, real parts),
+    ``stress_xx``, ``stress_zz``, ``stress_xz`` and ``mean_stress`` p (Pa, compression positive),
+    ``dissipation_density`` (J/m^3 per cycle of the written amplitude)."""
     import meshio
 
     x, z = model.basis.doflocs
@@ -148,8 +150,13 @@ def write_plane2d_vtu(path: Path, model, u) -> Path:
     if np.iscomplexobj(disp):
         points_out["displacement_imag"] = np.ascontiguousarray(disp.imag)
     cells = np.ascontiguousarray(model.basis.element_dofs.T)   # 4 corners, 4 edge midpoints, centre: VTK's order
-    meshio.write(str(path), meshio.Mesh(points, [("quad9", cells)], point_data=points_out,
-                                        cell_data={"layer": [model.element_layer.astype(np.int32)]}))
+    fields = model.cell_fields(u)
+    cells_out = {"layer": [model.element_layer.astype(np.int32)],
+                 "dissipation_density": [np.ascontiguousarray(fields["dissipation_density"])]}
+    for name, values in (("stress_xx", fields["stress"][:, 0]), ("stress_zz", fields["stress"][:, 1]),
+                         ("stress_xz", fields["stress"][:, 2]), ("mean_stress", fields["mean_stress"])):
+        cells_out[name] = [np.ascontiguousarray(values.real)]
+    meshio.write(str(path), meshio.Mesh(points, [("quad9", cells)], point_data=points_out, cell_data=cells_out))
     return Path(path)
 
 

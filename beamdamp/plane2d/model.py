@@ -311,6 +311,36 @@ class Plane2D:
         shape = u / full[np.argmax(np.abs(full))]
         return shape.real if np.allclose(np.imag(shape), 0.0) else shape
 
+    def cell_fields(self, u: np.ndarray) -> dict[str, np.ndarray]:
+        """Per element (cell) of the complex amplitude ``u`` (free dofs, m): strains averaged over
+        the element (quadrature-weighted), eps = (u_x, w_z, gamma_xz = u_z + w_x), and from the
+        layer's moduli (G_j, lam_j of ``lame_ratio``; the energy of the module docstring)
+
+            sigma_xx = (lam + 2G) u_x + lam w_z,   sigma_zz = lam u_x + (lam + 2G) w_z,   tau_xz = G gamma_xz
+            p = -(sigma_xx + sigma_yy + sigma_zz)/3   (compression positive; sigma_yy = 0 in plane stress,
+                                                       lam_3D (u_x + w_z) in plane strain)
+            D = pi Im(G) [(a + 2)(|u_x|^2 + |w_z|^2) + 2a Re(u_x conj w_z) + |gamma_xz|^2],  a = lam/G
+
+        D: energy dissipated per cycle and unit volume (J/m^3) by a harmonic motion of amplitude u.
+        Returns {"stress": (n_el, 3) complex [xx, zz, xz] (Pa), "mean_stress": (n_el,) complex
+        (Pa), "dissipation_density": (n_el,) (J/m^3 per cycle)}.
+
+        Example: ``model.cell_fields(modes.vectors[:, 0])["mean_stress"]``."""
+        ux, wz = self.displacements(u)
+        dx = self.basis.dx
+        du, dw = (np.asarray(self.basis.interpolate(np.real(f)).grad) + 1j * np.asarray(
+                  self.basis.interpolate(np.imag(f)).grad) for f in (ux, wz))
+        avg = lambda q: (q * dx).sum(axis=-1) / dx.sum(axis=-1)          # noqa: E731
+        e_xx, e_zz, gam = avg(du[0]), avg(dw[1]), avg(du[1] + dw[0])
+        G = np.array([complex(g) for g in self.moduli()])[self.element_layer]
+        a = np.array([lame_ratio(la.nu, self.plane) for la in self.layers])[self.element_layer]
+        s_xx, s_zz = G * ((a + 2) * e_xx + a * e_zz), G * (a * e_xx + (a + 2) * e_zz)
+        nu = np.array([la.nu for la in self.layers])[self.element_layer]
+        s_yy = 0.0 if self.plane == "stress" else G * 2 * nu / (1 - 2 * nu) * (e_xx + e_zz)
+        energy = (a + 2) * (abs(e_xx) ** 2 + abs(e_zz) ** 2) + 2 * a * np.real(e_xx * np.conj(e_zz)) + abs(gam) ** 2
+        return {"stress": np.column_stack([s_xx, s_zz, G * gam]), "mean_stress": -(s_xx + s_yy + s_zz) / 3,
+                "dissipation_density": math.pi * G.imag * energy}
+
     def deflection_operator(self, x: np.ndarray) -> sp.csr_matrix:
         """(len(x), n) sparse: w at (x, mid-height of the core) from the free dofs (interpolation
         of the element, ``Basis.probes``)."""

@@ -54,6 +54,10 @@ FIGURES: dict[str, list[tuple[str, str]]] = {
         ("figures/gallery/iwan_cantilever/amplitude_curves.png",
          "beamdamp simulate examples/iwan_cantilever.toml -o OUT  # OUT/amplitude_curves.png"),
     ],
+    "plane2d_thick_core.toml": [
+        ("figures/gallery/plane2d_thick_core/modes.png",
+         "beamdamp simulate examples/plane2d_thick_core.toml -o OUT  # OUT/modes.png"),
+    ],
     "ss_benchmark.toml": [
         ("figures/beam_ss_modes.png", "beamdamp simulate examples/ss_benchmark.toml -o OUT  # OUT/modes.png"),
     ],

@@ -166,3 +166,26 @@ def test_thin_core_agrees_with_beam1d_on_every_support(support):
     assert two_d.n_rigid == one_d.n_rigid
     assert two_d.frequency_hz == pytest.approx(one_d.frequency_hz, rel=5e-3)
     assert two_d.loss_factor == pytest.approx(one_d.loss_factor, rel=1e-2)
+
+
+@pytest.mark.parametrize("plane", ["stress", "strain"])
+def test_cell_fields_of_uniform_strains_match_hookes_law(plane):
+    """Homogeneous fields on a free-free viscoelastic block: uniaxial stress (u = eps x, w = -nu' eps z,
+    nu' = nu (stress) or nu/(1 - nu) (strain)) gives sigma_xx = E' eps, sigma_zz = 0 (E' = E or
+    E/(1 - nu^2)); simple shear u = gamma z gives tau = G* gamma and D = pi G'' gamma^2 per cycle."""
+    G, nu = 1e6 * (1 + 0.4j), 0.3
+    E = 2 * G * (1 + nu)
+    model = Plane2D(length=0.1, width=0.01, layers=[Layer(0.01, G, nu, 1000.0)], support="free-free", plane=plane,
+                    n_elements=4, layer_elements=2)
+    x, z = model.basis.doflocs
+    eps, gamma = 1e-4, 2e-4
+    nu_p, E_p = (nu, E) if plane == "stress" else (nu / (1 - nu), E / (1 - nu**2))
+    uni = model.cell_fields(np.concatenate([eps * x, -nu_p * eps * z])[model.free_dofs])
+    assert uni["stress"][:, 0] == pytest.approx(np.full(model.mesh.nelements, E_p * eps), rel=1e-10)
+    assert np.abs(uni["stress"][:, 1:]).max() < 1e-9 * abs(E * eps)
+    s_yy = 0.0 if plane == "stress" else nu * E_p * eps          # plane strain: sigma_yy = nu (sxx + szz)
+    assert uni["mean_stress"] == pytest.approx(np.full(model.mesh.nelements, -(E_p * eps + s_yy) / 3), rel=1e-10)
+    shear = model.cell_fields(np.concatenate([gamma * z, 0 * x])[model.free_dofs])
+    assert shear["stress"][:, 2] == pytest.approx(np.full(model.mesh.nelements, G * gamma), rel=1e-10)
+    assert shear["dissipation_density"] == pytest.approx(np.full(model.mesh.nelements, math.pi * G.imag * gamma**2),
+                                                         rel=1e-10)

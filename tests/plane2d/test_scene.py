@@ -78,6 +78,11 @@ def test_example_scene_vtk_is_the_2d_mesh(example_run):
     assert np.abs(w[np.isclose(x, 0.0)]).max() < 1e-12
     assert np.abs(w[np.isclose(x, 0.1)]).min() > 0.9 * np.abs(w).max()
     assert set(np.unique(mesh.cell_data["layer"])) == {0, 1, 2}
+    for name in ("stress_xx", "stress_zz", "stress_xz", "mean_stress", "dissipation_density"):
+        assert mesh.cell_data[name].shape == (mesh.n_cells,)
+    # elastic faces dissipate nothing; the viscoelastic core does
+    layer, D = np.asarray(mesh.cell_data["layer"]), np.asarray(mesh.cell_data["dissipation_density"])
+    assert np.all(D[layer != 1] == 0) and np.all(D[layer == 1] >= 0) and D.max() > 0
 
 
 def thin_scene(kind: str, support: str) -> dict:

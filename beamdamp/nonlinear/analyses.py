@@ -44,7 +44,7 @@ def core_strain_amplitudes(core, shapes, amplitudes) -> np.ndarray:
     out = []
     for phi in np.atleast_2d(shapes.T):
         w_ref = beam.peak_deflection(phi)[1]
-        g = np.abs(beam.B_core @ phi).max() / abs(w_ref) if w_ref != 0 else np.inf
+        g = np.abs(core.strain_operator @ phi).max() / abs(w_ref) if w_ref != 0 else np.inf
         out.append(g * np.asarray(amplitudes, dtype=float))
     return np.array(out)
 
@@ -206,7 +206,7 @@ def equivalent_linear_frf(core, f_hz, load, out_op, force: float, tol: float = 1
         lam = (2 * math.pi * f) ** 2
         for it in range(1, max_iter + 1):
             U = shift_solve(core, G, lam, b)
-            g = np.abs(core.beam.B_core @ U)
+            g = np.abs(core.strain_operator @ U)
             G_new = np.asarray(law.complex_modulus(g), dtype=complex)
             change = np.max(np.abs(G_new - G)) / np.max(np.abs(G_new))
             G = G + relax * (G_new - G)

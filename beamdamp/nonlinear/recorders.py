@@ -158,7 +158,8 @@ class ProgressBar(Recorder):
         from beamdamp.nonlinear import transient
         from beamdamp.output.progress import Progress
 
-        if run.nm.compiled and not transient.kernels_cached():
+        scheme = "energy_consistent" if run.nm.scheme.discrete_gradient else "hht"
+        if run.nm.compiled and not transient.kernels_cached(scheme=scheme):
             print("transient: compiling kernels (first run, ~30 s)", file=sys.stderr, flush=True)
         self.bar = Progress(run.n_steps, "transient", "step", initial=run.step)
 

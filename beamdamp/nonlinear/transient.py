@@ -461,10 +461,11 @@ def simulate(core, u0, v0, force, dt: float, n_steps: int, alpha: float = -0.05,
             "first_call_s": first[0] if first else 0.0, "first_call_steps": first[1] if first else 0}
 
 
-def kernels_cached(where=None) -> bool:
+def kernels_cached(where=None, scheme: str = "energy_consistent") -> bool:
     """Whether Numba's on-disk cache (the folder ``where``; default where Numba writes it:
-    NUMBA_CACHE_DIR, else the kernels' __pycache__) holds the compiled transient run; if not, the
-    first call compiles for ~30 s."""
+    NUMBA_CACHE_DIR, else the kernels' __pycache__) holds a compiled transient run of ``scheme``
+    ("energy_consistent" or "hht", beamdamp.nonlinear.kernels.make_stepper); if not, the first
+    call compiles first."""
     import os
 
     if where is None:
@@ -472,7 +473,7 @@ def kernels_cached(where=None) -> bool:
         where = Path(root) if root else Path(__file__).parent / "__pycache__"
     where = Path(where)
     try:
-        return any(where.rglob("kernels.energy_consistent_run-*.nbi"))
+        return any(where.rglob(f"kernels.{scheme}_run-*.nbi"))
     except OSError:
         return False
 

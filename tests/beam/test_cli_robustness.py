@@ -377,7 +377,7 @@ def test_first_run_says_it_compiles(tmp_path, capsys, monkeypatch):
     assert not transient.kernels_cached(cache)
     (cache / "kernels.energy_consistent_run-356.py311.nbi").write_bytes(b"")
     assert transient.kernels_cached(cache)
-    monkeypatch.setattr(transient, "kernels_cached", lambda: False)
+    monkeypatch.setattr(transient, "kernels_cached", lambda **scheme: False)
     beamdamp.run(small_scene(decay_analysis(progress=True)), tmp_path / "out")
     assert "compiling kernels (first run, ~30 s)" in capsys.readouterr().err
     beamdamp.run(small_scene(decay_analysis(progress=False)), tmp_path / "quiet")

@@ -48,8 +48,9 @@ def _poisson(material, path: str, role: str) -> float:
     if nu is None and role == "face" and material.E is not None and (material.params or {}).get("G"):
         nu = material.E / (2.0 * material.params["G"]) - 1.0           # E and G given
     if nu is None:
+        how = " (an elastic material: give E and nu instead of G)" if material.model == "elastic" else ""
         raise ValueError(f"{path}.nu is required by model.kind = \"plane2d\" (Poisson's ratio of the {role}, "
-                         "in (-1, 0.5); constant)")
+                         f"in (-1, 0.5); constant){how}")
     return float(nu)
 
 

@@ -179,3 +179,22 @@ def test_refused_parameters(change, key):
     data = scene_dict()
     data.update(change)
     assert key in refusal(data)
+
+
+def test_elastic_core_scene_matches_the_exact_strip():
+    """An elastic core (E and nu: real modes, Lanczos) through the scene route; a G-only elastic
+    core is refused naming its nu."""
+    data = scene_dict()
+    G, nu = 0.2e6, 0.45
+    data["materials"]["foam"] = {"model": "elastic", "E": 2 * G * (1 + nu), "nu": nu, "density": 1000.0}
+    data["model"]["elements"] = 40
+    data["analysis"]["modes"] = 4
+    summary = beamdamp.run(data)
+    assert summary["eigenproblem"] == "real"
+    al = Layer.from_E(1e-3, E=70e9, nu=0.33, density=2700)
+    exact = strip_modes([al, Layer(20e-3, G, nu, 1000.0), al], 0.2, "stress", n_modes=4)
+    assert [m["frequency_hz"] for m in summary["modes"]] == pytest.approx([m.frequency_hz for m in exact], rel=5e-3)
+    assert all(m["loss_factor"] == 0 for m in summary["modes"])
+    data["materials"]["foam"] = {"model": "elastic", "G": G, "density": 1000.0}
+    message = refusal(data)
+    assert "materials.foam.nu" in message and "give E and nu" in message

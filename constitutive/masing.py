@@ -130,15 +130,19 @@ def iwan_point(p, q, g0, g1, z0, z1):
         lim = gy[j]
         e = g1 - p0
         # a slider moves only with the increment (a committed e beyond its limit by round-off does not slip)
+        # e is always g1 - (the new p_j), so that a zero increment from the committed state gives
+        # its stress and free energy to the last bit (the law's stress and free_energy)
         if e > lim and forward:         # slips forward: stiff only backwards
-            z1[q, j] = g1 - lim
-            d += k[j] * lim * (e - lim)
-            e = lim
+            p1 = g1 - lim
+            z1[q, j] = p1
+            d += k[j] * lim * (p1 - p0)
+            e = g1 - p1
             down += k[j]
         elif e < -lim and backward:     # slips backwards: stiff only forwards
-            z1[q, j] = g1 + lim
-            d += k[j] * lim * (-lim - e)
-            e = -lim
+            p1 = g1 + lim
+            z1[q, j] = p1
+            d += k[j] * lim * (p0 - p1)
+            e = g1 - p1
             up += k[j]
         else:
             z1[q, j] = p0

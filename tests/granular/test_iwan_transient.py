@@ -96,3 +96,47 @@ def test_transient_scene_with_an_iwan_core():
     assert s["law"]["class"] == "MasingLaw" and s["law"]["gamma_r"] == 1e-4
     e = s["energy"]
     assert abs(e["balance_error"]) < 1e-8 and e["dissipated"] > 0.5 * e["work_in"]
+
+
+@pytest.mark.parametrize("scheme", ["energy-consistent", "hht"])
+def test_compiled_step_is_the_python_newton_loop(scheme):
+    # the stepper compiled from iwan_point (kernels.make_stepper) against the Python Newton loops of
+    # tests/granular/reference_newmark.py around the law's update: same histories, energies, iterations
+    from beamdamp.newmark import energy_consistent, hht, integrate
+    from .reference_newmark import reference
+
+    b = beam(12)
+    core = CoreBeam(b, LAW)
+    fast = core.structure()
+    assert fast.run is not None and core.kernel.name == "iwan"
+    slow = reference(fast)
+    shape, f = linear_shape(b, LAW, 1)
+    tip = b.deflection_operator([b.reference_point])
+    runs = [integrate(s, 1e-3 * shape, 0 * shape, dt=1.0 / (60 * f), n_steps=150, state0=core.initial_state(),
+                      scheme=energy_consistent(0.01) if scheme == "energy-consistent" else hht(-0.05),
+                      observe=lambda nm: float((tip @ nm.u)[0])) for s in (fast, slow)]
+    a, r = runs
+    w_a, w_r = np.array(a.observed), np.array(r.observed)
+    assert np.max(np.abs(w_a - w_r)) <= 1e-9 * np.max(np.abs(w_r))
+    for k in ("kinetic", "elastic", "dissipated"):
+        assert abs(getattr(a.energy, k) - getattr(r.energy, k)) <= 1e-9 * r.energy.work_in, k
+    # the same Newton iterations, but for a step whose residual lands on the round-off floor, a tie
+    # the two codes' last bits decide differently (measured: 1 step of 150, energy-consistent)
+    assert np.sum(a.newton != r.newton) <= 2 and np.max(np.abs(a.newton - r.newton)) <= 1
+    assert r.energy.dissipated > 0.3 * r.energy.work_in          # the core yields
+    if scheme == "energy-consistent":
+        assert abs(a.energy.balance_error) <= 1e-10
+
+
+def test_compiled_run_in_chunks_repeats_the_uninterrupted_one_bit_for_bit(tmp_path):
+    # a chunk boundary (here every 37 steps, where a checkpoint is written) restarts the compiled
+    # run from the committed state, whose stress and free energy then come from the law's own
+    # stress() and free_energy(): they must be the kernel's values to the last bit
+    from beamdamp.nonlinear.recorders import Checkpoint
+
+    b = beam()
+    shape, f = linear_shape(b, LAW, 1)
+    runs = [simulate(CoreBeam(b, LAW), shape * 1e-3, np.zeros(b.n), None, 1.0 / (f * 50), 150, theta=0.005,
+                     point=3, recorders=rec) for rec in ((), (Checkpoint(tmp_path / "ck.npz", every=37),))]
+    for key in ("w", "gamma_point", "tau_point", "dissipated", "elastic", "kinetic"):
+        assert np.array_equal(runs[0][key], runs[1][key]), key

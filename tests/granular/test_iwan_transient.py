@@ -39,7 +39,7 @@ def test_free_decay_follows_the_masing_rules_and_balances_energy():
     b = beam()
     core = CoreBeam(b, LAW)
     shape, f = linear_shape(b, LAW, 1)
-    q = int(np.argmax(np.abs(core._B @ shape)))          # the most strained core point
+    q = int(np.argmax(np.abs(core.strain_operator @ shape)))   # the most strained core point
     spp, periods = 60, 6
     res = simulate(core, shape * 2e-3, np.zeros(b.n), None, 1.0 / (f * spp), periods * spp, theta=0.005, point=q)
     g, tau = res["gamma_point"], res["tau_point"]
@@ -66,7 +66,7 @@ def test_steady_forced_cycle_dissipates_the_closed_form_loop_energy():
         return load * ramp * math.sin(2 * math.pi * f * t)
 
     res = simulate(core, np.zeros(b.n), np.zeros(b.n), force, 1.0 / (f * spp), periods * spp, theta=0.005,
-                   probes=core._B)                        # records gamma at every core point
+                   probes=core.strain_operator)            # records gamma at every core point
     last = res["w"][-spp - 1:]
     ranges = np.ptp(last, axis=0)
     assert ranges.max() > 20 * LAW.gamma_r                # deep in the nonlinear range

@@ -1,4 +1,4 @@
-"""Layerwise (Mead–Markus) 1D sandwich beam assembled with scikit-fem.
+"""Layerwise (Mead–Markus) 1D sandwich beam assembled with scikit-fem forms.
 
 Kinematics (docs/design.md, "Sandwich beam"): the bottom face, the core and the top face share one
 deflection ``w(x)``; the faces carry their own axial displacements ``u_b(x)``, ``u_t(x)`` (of their
@@ -21,32 +21,129 @@ core's bottom and top surfaces: the core's axial displacement is linear through 
 axial or bending stiffness (Mead–Markus). Face rotary inertia is off by default (Euler–Bernoulli
 faces, as in the textbook formulas); ``rotary_inertia=True`` adds it.
 
-Interpolation: cubic Hermite for ``w`` (``ElementLineHermite``), quadratic Lagrange for ``u_b``,
-``u_t`` (``ElementLineP2``). ``w'`` is then a continuous piecewise quadratic, so the rigid-core
-constraint ``u_t - u_b = -d w'`` is exactly representable and the element does not lock as
-``G -> infinity``.
+Each energy is one scikit-fem ``BilinearForm`` below, written as the polarisation of its density
+(``face_strain_energy``, ``transverse_inertia``, ``axial_inertia``); the matrices are their ``asm``
+over the mesh. The core's shear energy is a sum over its material points, the Gauss points of the
+core (3 per element, where a nonlinear core law keeps its state):
 
-The global dof vector is ``[w dofs | u_b dofs | u_t dofs]`` (before boundary conditions); the
-matrices exposed are on the *free* dofs. Supports leave rigid-body motions when they do not fix
-them (simply supported: the axial translation of both faces; free-free: transverse translation,
-rotation and axial translation); these are kept in the dof set (the stiffness is singular in
-exactly those directions), listed in ``rigid_modes``, and the elastic modes are M-orthogonal to
-them. This keeps the matrices sparse and does not constrain the exact modes (for a simply
-supported sandwich the exact face displacements are ``u ∝ cos(kx)``, nonzero at the ends).
+    U_core = 1/2 sum_q w_core,q G_q gamma_q^2,    gamma_q = (B_core u)_q,    w_core,q = b h_c dx_q,
+
+``B_core`` being ``shear_strain`` evaluated at the points with ``Basis.probes``; this is the
+quadrature of ``1/2 int G b h_c gamma^2 dx`` (exact for gamma^2, degree 4) with a modulus G_q per
+point, so ``K(G_q) = K_faces + B_core^T diag(w_core G_q) B_core``.
+
+Interpolation: cubic Hermite for ``w`` (``ElementLineHermite``), quadratic Lagrange for ``u_b``,
+``u_t`` (``ElementLineP2``), combined into one ``ElementComposite``. ``w'`` is then a continuous
+piecewise quadratic, so the rigid-core constraint ``u_t - u_b = -d w'`` is exactly representable
+and the element does not lock as ``G -> infinity``.
+
+The global dofs are scikit-fem's numbering of that composite element (``basis.split_indices()``
+gives each field's); the matrices exposed are on the *free* dofs, what ``condense`` keeps after the
+support's dofs (``basis.get_dofs`` on the named ends ``left``, ``right``) are removed. Supports
+leave rigid-body motions when they do not fix them (simply supported: the axial translation of
+both faces; free-free: transverse translation, rotation and axial translation); these are kept in
+the dof set (the stiffness is singular in exactly those directions), listed in ``rigid_modes``,
+and the elastic modes are M-orthogonal to them. This keeps the matrices sparse and does not
+constrain the exact modes (for a simply supported sandwich the exact face displacements are
+``u ∝ cos(kx)``, nonzero at the ends).
 """
 
 from __future__ import annotations
 
 import numpy as np
 import scipy.sparse as sp
-from skfem import Basis, ElementLineHermite, ElementLineP2, MeshLine
+from skfem import (Basis, BilinearForm, Element, ElementComposite, ElementLineHermite, ElementLineP2,
+                   MeshLine, asm, condense)
+from skfem.element import DiscreteField
 
-SUPPORTS = ("cantilever", "simply-supported", "clamped-clamped", "free-free")
+FIELDS = ("w", "u_b", "u_t")
+
+# Which dofs each support fixes, per end of the beam (x = 0 "left", x = L "right"); "w'" is the slope.
+CONSTRAINTS = {
+    "cantilever": {"left": ("w", "w'", "u_b", "u_t")},
+    "simply-supported": {"left": ("w",), "right": ("w",)},
+    "clamped-clamped": {"left": ("w", "w'", "u_b", "u_t"), "right": ("w", "w'", "u_b", "u_t")},
+    "free-free": {},
+}
+SUPPORTS = tuple(CONSTRAINTS)
+
+# scikit-fem's names of the composite element's dofs (component k of the composite is "^k")
+_DOFNAMES = {"w": "u^1", "w'": "u_x^1", "u_b": "u^2", "u_t": "u^3"}
 
 # Gauss orders: the mass integrand (cubic x cubic) has degree 6; the core shear energy gamma^2
 # has degree 4 (3 Gauss points per element, the points the core law lives on).
 _INTORDER_MASS = 6
 _INTORDER_CORE = 4
+
+
+def slope(f):
+    """d f/dx of a 1D field at the quadrature points."""
+    return f.grad[0]
+
+
+def curvature(f):
+    """d^2 f/dx^2 of a 1D field (Hermite) at the quadrature points."""
+    return f.hess[0, 0]
+
+
+def shear_strain(w_slope, u_b, u_t, h_c: float, d: float):
+    """Core shear strain gamma = (u_t - u_b)/h_c + (d/h_c) w' (-), from fields at quadrature points
+    or from operators (sparse matrices) that evaluate them.
+
+    Example: ``shear_strain(0.0, 0.0, 1e-6, h_c=1e-3, d=2e-3)`` -> 1e-3 (the top face slid 1 um).
+    """
+    return (u_t - u_b) / h_c + (d / h_c) * w_slope
+
+
+def core_surfaces(w, u_b, u_t, p):
+    """Axial displacements (m) of the core's bottom and top surfaces, u_1 = u_b - (h_b/2) w' and
+    u_2 = u_t + (h_t/2) w' (the faces' mid-lines carried to the interfaces by the slope)."""
+    return u_b - 0.5 * p.h_b * slope(w), u_t + 0.5 * p.h_t * slope(w)
+
+
+@BilinearForm
+def face_strain_energy(w, u_b, u_t, v_w, v_b, v_t, p):
+    """Faces' bending and stretching, U = 1/2 int EI_0 w''^2 + EA_b u_b'^2 + EA_t u_t'^2 dx,
+    EI_0 = E_b I_b + E_t I_t (N m^2), EA = E b h (N)."""
+    return (p.EI_0 * curvature(w) * curvature(v_w)
+            + p.EA_b * slope(u_b) * slope(v_b) + p.EA_t * slope(u_t) * slope(v_t))
+
+
+@BilinearForm
+def transverse_inertia(w, u_b, u_t, v_w, v_b, v_t, p):
+    """Translation of the section, T = 1/2 int m w_dot^2 dx, m = sum rho A (kg/m)."""
+    return p.m * w * v_w
+
+
+@BilinearForm
+def axial_inertia(w, u_b, u_t, v_w, v_b, v_t, p):
+    """The rest of the kinetic energy: faces' axial motion, the core's linear axial field and the
+    faces' rotary inertia (``rhoI_0`` = rho_b I_b + rho_t I_t, or 0 when it is off),
+    T = 1/2 int rhoA_b u_b_dot^2 + rhoA_t u_t_dot^2 + rhoA_c (u_1_dot^2 + u_1_dot u_2_dot + u_2_dot^2)/3
+    + rhoI_0 w_dot'^2 dx."""
+    u_1, u_2 = core_surfaces(w, u_b, u_t, p)
+    v_1, v_2 = core_surfaces(v_w, v_b, v_t, p)
+    return (p.rhoA_b * u_b * v_b + p.rhoA_t * u_t * v_t
+            + p.rhoA_c / 3.0 * (u_1 * v_1 + 0.5 * (u_1 * v_2 + u_2 * v_1) + u_2 * v_2)
+            + p.rhoI_0 * slope(w) * slope(v_w))
+
+
+class SlopeOf(Element):
+    """The x-derivative of a 1D element as an element of its own: the same dofs, basis functions
+    phi_i'. ``Basis(mesh, SlopeOf(e)).probes(x)`` then evaluates f'(x) the way
+    ``Basis(mesh, e).probes(x)`` evaluates f(x).
+
+    Example: ``Basis(MeshLine(np.linspace(0, 1, 3)), SlopeOf(ElementLineP2())).probes(np.array([[0.3]]))``
+    """
+
+    def __init__(self, elem: Element) -> None:
+        self.elem = elem
+        for name in ("nodal_dofs", "facet_dofs", "edge_dofs", "interior_dofs", "maxdeg", "dofnames",
+                     "doflocs", "refdom"):
+            setattr(self, name, getattr(elem, name))
+
+    def gbasis(self, mapping, X, i, tind=None):
+        return (DiscreteField(slope(self.elem.gbasis(mapping, X, i, tind=tind)[0])),)
 
 
 def _check_positive(name: str, value: float, allow_zero: bool = False) -> float:
@@ -57,49 +154,9 @@ def _check_positive(name: str, value: float, allow_zero: bool = False) -> float:
     return value
 
 
-def _qp_operator(basis: Basis, offset: int, n_total: int, order: int) -> sp.csr_matrix:
-    """Sparse map from the global dofs to a field (order 0), or its 1st/2nd x-derivative, at the
-    quadrature points of ``basis``, rows ordered element by element."""
-    n_elem, n_qp = basis.dx.shape
-    rows = np.arange(n_elem * n_qp).reshape(n_elem, n_qp)
-    data, ii, jj = [], [], []
-    for i in range(basis.Nbfun):
-        field = basis.basis[i][0]
-        if order == 0:
-            values = np.asarray(field)
-        elif order == 1:
-            values = field.grad[0]
-        else:
-            values = field.hess[0, 0]
-        data.append(values.ravel())
-        ii.append(rows.ravel())
-        jj.append(np.repeat(basis.element_dofs[i] + offset, n_qp))
-    return sp.csr_matrix(
-        (np.concatenate(data), (np.concatenate(ii), np.concatenate(jj))),
-        shape=(n_elem * n_qp, n_total),
-    )
-
-
-def _point_operator(basis: Basis, x: np.ndarray, offset: int, n_total: int, order: int) -> sp.csr_matrix:
-    """Like ``Basis.probes`` but for the field (order 0) or its x-derivative (order 1) at points x."""
-    pts = np.asarray(x, dtype=float).reshape(1, -1)
-    cells = basis.mesh.element_finder(mapping=basis.mapping)(pts[0])
-    local = basis.mapping.invF(pts[:, :, np.newaxis], tind=cells)
-    data, jj = [], []
-    for k in range(basis.Nbfun):
-        field = basis.elem.gbasis(basis.mapping, local, k, tind=cells)[0]
-        data.append((np.asarray(field) if order == 0 else field.grad[0]).ravel())
-        jj.append(basis.element_dofs[k, cells] + offset)
-    rows = np.tile(np.arange(pts.shape[1]), basis.Nbfun)
-    return sp.csr_matrix(
-        (np.concatenate(data), (rows, np.concatenate(jj))), shape=(pts.shape[1], n_total)
-    )
-
-
-def _weighted_gram(A: sp.spmatrix, weight: np.ndarray, B: sp.spmatrix | None = None) -> sp.csr_matrix:
-    """A^T diag(weight) B (B = A by default): the quadrature of a bilinear form."""
-    B = A if B is None else B
-    return (A.T @ sp.diags(weight) @ B).tocsr()
+def _weighted_gram(A: sp.spmatrix, weight: np.ndarray) -> sp.csr_matrix:
+    """A^T diag(weight) A: a quadrature over the rows of A."""
+    return (A.T @ sp.diags(weight) @ A).tocsr()
 
 
 class Beam1D:
@@ -112,7 +169,8 @@ class Beam1D:
 
     Equations (module docstring): stiffness ``K(G_q) = K_faces + B_core^T diag(w_core G_q) B_core``,
     so the core strain energy is ``1/2 sum_q w_core G_q gamma_q^2`` with ``gamma_q = B_core @ u``;
-    free vibration ``(K - omega^2 M) u = 0``.
+    free vibration ``(K - omega^2 M) u = 0``. ``M``, ``K_faces``, ``M_transverse``, ``B_core`` are on
+    the free dofs; ``M_full``, ``K_faces_full``, ``B_core_full`` on all of them (before supports).
 
     Example::
 
@@ -159,96 +217,72 @@ class Beam1D:
         self.rotary_inertia = bool(rotary_inertia)
         self.d = self.h_core + 0.5 * (self.h_bottom + self.h_top)
 
-        mesh = MeshLine(np.linspace(0.0, self.length, self.n_elements + 1))
-        self.mesh = mesh
+        self.mesh = MeshLine(np.linspace(0.0, self.length, self.n_elements + 1)).with_boundaries(
+            {"left": lambda x: x[0] == 0.0, "right": lambda x: x[0] == self.length})
+        element = ElementComposite(ElementLineHermite(), ElementLineP2(), ElementLineP2())
         try:
-            self._bw = Basis(mesh, ElementLineHermite(), intorder=_INTORDER_MASS)
+            self.basis = Basis(self.mesh, element, intorder=_INTORDER_MASS)
         except np.linalg.LinAlgError:
             # skfem inverts each element's Hermite dof matrix (entries ~ h^3): singular for tiny h
             raise ValueError(f"n_elements = {self.n_elements} (model.elements): elements of "
                              f"{self.length / self.n_elements:.3g} m are too short for the cubic Hermite basis "
                              "in double precision; use fewer elements") from None
-        self._bu = Basis(mesh, ElementLineP2(), intorder=_INTORDER_MASS)
-        self._bw_core = Basis(mesh, ElementLineHermite(), intorder=_INTORDER_CORE)
-        self._bu_core = Basis(mesh, ElementLineP2(), intorder=_INTORDER_CORE)
-        nw, nu = self._bw.N, self._bu.N
-        self._offsets = {"w": 0, "u_b": nw, "u_t": nw + nu}
-        self.n_total = nw + 2 * nu
+        self.core_basis = Basis(self.mesh, element, intorder=_INTORDER_CORE)
+        self.n_total = self.basis.N
+        # per field: its global dofs and a basis of its own numbering of them (for probes)
+        self._field_dofs = dict(zip(FIELDS, self.basis.split_indices()))
+        self._field_basis = dict(zip(FIELDS, self.basis.split_bases()))
+        self._slope_basis = {f: Basis(self.mesh, SlopeOf(e), intorder=0)
+                             for f, e in zip(FIELDS, element.elems)}
 
         self._assemble_full()
         self._apply_support()
 
     # ----------------------------------------------------------------- assembly
-    def _ops(self, bw: Basis, bu: Basis) -> dict[str, sp.csr_matrix]:
-        n, o = self.n_total, self._offsets
-        return {
-            "w": _qp_operator(bw, o["w"], n, 0),
-            "w'": _qp_operator(bw, o["w"], n, 1),
-            "w''": _qp_operator(bw, o["w"], n, 2),
-            "u_b": _qp_operator(bu, o["u_b"], n, 0),
-            "u_b'": _qp_operator(bu, o["u_b"], n, 1),
-            "u_t": _qp_operator(bu, o["u_t"], n, 0),
-            "u_t'": _qp_operator(bu, o["u_t"], n, 1),
-        }
-
-    def _assemble_full(self) -> None:
+    def form_parameters(self) -> dict[str, float]:
+        """The section constants the forms read (SI): EI_0, EA_b, EA_t; m, rhoA_b, rhoA_t, rhoA_c,
+        rhoI_0 (0 without rotary inertia); h_b, h_t (for u_1, u_2)."""
         b, hb, hc, ht = self.width, self.h_bottom, self.h_core, self.h_top
         A_b, A_c, A_t = b * hb, b * hc, b * ht
         I_b, I_t = b * hb**3 / 12.0, b * ht**3 / 12.0
-        op = self._ops(self._bw, self._bu)
-        dx = self._bw.dx.ravel()
+        return {
+            "EI_0": self.E_bottom * I_b + self.E_top * I_t,
+            "EA_b": self.E_bottom * A_b,
+            "EA_t": self.E_top * A_t,
+            "m": self.rho_bottom * A_b + self.rho_core * A_c + self.rho_top * A_t,
+            "rhoA_b": self.rho_bottom * A_b,
+            "rhoA_t": self.rho_top * A_t,
+            "rhoA_c": self.rho_core * A_c,
+            "rhoI_0": (self.rho_bottom * I_b + self.rho_top * I_t) if self.rotary_inertia else 0.0,
+            "h_b": hb,
+            "h_t": ht,
+        }
 
-        K = _weighted_gram(op["w''"], dx * (self.E_bottom * I_b + self.E_top * I_t))
-        K += _weighted_gram(op["u_b'"], dx * self.E_bottom * A_b)
-        K += _weighted_gram(op["u_t'"], dx * self.E_top * A_t)
+    def _assemble_full(self) -> None:
+        p = self.form_parameters()
+        self.K_faces_full = asm(face_strain_energy, self.basis, **p)
+        self.M_transverse_full = asm(transverse_inertia, self.basis, **p)
+        self.M_full = self.M_transverse_full + asm(axial_inertia, self.basis, **p)
+        self.x_core = np.asarray(self.core_basis.global_coordinates())[0].ravel()
+        self.w_core = self.core_basis.dx.ravel() * self.width * self.h_core
+        self.B_core_full = self._shear_strain_operator(self.x_core)
 
-        m_total = self.rho_bottom * A_b + self.rho_core * A_c + self.rho_top * A_t
-        M_transverse = _weighted_gram(op["w"], dx * m_total)
-        M = M_transverse + _weighted_gram(op["u_b"], dx * self.rho_bottom * A_b)
-        M += _weighted_gram(op["u_t"], dx * self.rho_top * A_t)
-        u1 = op["u_b"] - (hb / 2.0) * op["w'"]
-        u2 = op["u_t"] + (ht / 2.0) * op["w'"]
-        wc = dx * self.rho_core * A_c / 3.0
-        M += _weighted_gram(u1, wc) + _weighted_gram(u2, wc)
-        M += 0.5 * (_weighted_gram(u1, wc, u2) + _weighted_gram(u2, wc, u1))
-        if self.rotary_inertia:
-            M += _weighted_gram(op["w'"], dx * (self.rho_bottom * I_b + self.rho_top * I_t))
-
-        opc = self._ops(self._bw_core, self._bu_core)
-        B = (opc["u_t"] - opc["u_b"]) / hc + (self.d / hc) * opc["w'"]
-        self._K_faces_full, self._M_full, self._B_full = K.tocsr(), M.tocsr(), B.tocsr()
-        self._M_transverse_full = M_transverse
-        self.w_core = self._bw_core.dx.ravel() * b * hc
-        self.x_core = np.asarray(self._bw_core.global_coordinates())[0].ravel()
-
-    def _boundary_dofs(self, node: int) -> list[int]:
-        o = self._offsets
-        return [
-            int(self._bw.nodal_dofs[0, node]),
-            int(self._bw.nodal_dofs[1, node]),
-            int(self._bu.nodal_dofs[0, node]) + o["u_b"],
-            int(self._bu.nodal_dofs[0, node]) + o["u_t"],
-        ]
+    # the names tests/beam/test_frf.py reads (full matrices before supports)
+    _M_full = property(lambda self: self.M_full)
+    _K_faces_full = property(lambda self: self.K_faces_full)
+    _B_full = property(lambda self: self.B_core_full)
 
     def _apply_support(self) -> None:
-        last = self.n_elements
-        if self.support == "cantilever":
-            fixed = self._boundary_dofs(0)
-        elif self.support == "clamped-clamped":
-            fixed = self._boundary_dofs(0) + self._boundary_dofs(last)
-        elif self.support == "simply-supported":
-            fixed = [int(self._bw.nodal_dofs[0, 0]), int(self._bw.nodal_dofs[0, last])]
-        else:
-            fixed = []
-        self.fixed_dofs = np.array(sorted(fixed), dtype=int)
-        self.free_dofs = np.setdiff1d(np.arange(self.n_total), self.fixed_dofs)
-        f = self.free_dofs
-        self.M = self._M_full[f][:, f].tocsr()
-        self.K_faces = self._K_faces_full[f][:, f].tocsr()
-        self.M_transverse = self._M_transverse_full[f][:, f].tocsr()
-        self.B_core = self._B_full[:, f].tocsr()
+        fixed = [self.basis.get_dofs(end).all([_DOFNAMES[name] for name in names])
+                 for end, names in CONSTRAINTS[self.support].items()]
+        self.fixed_dofs = np.unique(np.concatenate(fixed)).astype(int) if fixed else np.zeros(0, dtype=int)
+        self.free_dofs = self.basis.complement_dofs(self.fixed_dofs).astype(int)
+        self.n = self.free_dofs.size
+        self.M = condense(self.M_full, D=self.fixed_dofs, expand=False).tocsr()
+        self.K_faces = condense(self.K_faces_full, D=self.fixed_dofs, expand=False).tocsr()
+        self.M_transverse = condense(self.M_transverse_full, D=self.fixed_dofs, expand=False).tocsr()
+        self.B_core = self.B_core_full[:, self.free_dofs].tocsr()
         self.K_core_unit = _weighted_gram(self.B_core, self.w_core)
-        self.n = f.size
         self.rigid_modes = self._rigid_modes()
         self.reference_point = self.length if self.support == "cantilever" else (
             0.0 if self.support == "free-free" else 0.5 * self.length
@@ -258,16 +292,15 @@ class Beam1D:
     def interpolate(self, w=None, dw=None, u_b=None, u_t=None) -> np.ndarray:
         """Full dof vector interpolating callables w(x), its slope dw(x), u_b(x), u_t(x) (m)."""
         full = np.zeros(self.n_total)
-        xw = self.mesh.p[0]
+        x_nodes = self.mesh.p[0]
         if w is not None:
-            full[self._bw.nodal_dofs[0]] = w(xw)
+            full[self.basis.nodal_dofs[0]] = w(x_nodes)
         if dw is not None:
-            full[self._bw.nodal_dofs[1]] = dw(xw)
-        xu = self._bu.doflocs[0]
+            full[self.basis.nodal_dofs[1]] = dw(x_nodes)
         for name, fun in (("u_b", u_b), ("u_t", u_t)):
             if fun is not None:
-                o = self._offsets[name]
-                full[o : o + self._bu.N] = fun(xu)
+                dofs = self._field_dofs[name]
+                full[dofs] = fun(self.basis.doflocs[0, dofs])
         return full
 
     def _rigid_modes(self) -> np.ndarray:
@@ -304,24 +337,35 @@ class Beam1D:
         full[self.free_dofs] = u
         return full
 
-    def field_operator(self, field: str, x, derivative: int = 0) -> sp.csr_matrix:
-        """Sparse (len(x), n) map from free dofs to ``field`` in {"w", "u_b", "u_t"} (m) or its
-        x-derivative (``derivative=1``) at points x (m)."""
-        if field not in self._offsets:
-            raise ValueError(f"field must be one of w, u_b, u_t (got {field!r})")
+    def _probe(self, field: str, x: np.ndarray, derivative: int) -> sp.csr_matrix:
+        """(len(x), n_total): ``field`` (or its slope) at points x, from the field's own basis."""
+        basis = (self._field_basis if derivative == 0 else self._slope_basis)[field]
+        P = basis.probes(x.reshape(1, -1)).tocoo()
+        return sp.csr_matrix((P.data, (P.row, self._field_dofs[field][P.col])),
+                             shape=(x.size, self.n_total))
+
+    def _shear_strain_operator(self, x: np.ndarray) -> sp.csr_matrix:
+        return shear_strain(self._probe("w", x, 1), self._probe("u_b", x, 0), self._probe("u_t", x, 0),
+                            self.h_core, self.d).tocsr()
+
+    def _points(self, x) -> np.ndarray:
         x = np.atleast_1d(np.asarray(x, dtype=float))
         if x.size and (x.min() < 0 or x.max() > self.length):
             raise ValueError(f"x must lie in [0, {self.length}] m (got {x.min()}..{x.max()})")
-        basis = self._bw if field == "w" else self._bu
-        P = _point_operator(basis, x, self._offsets[field], self.n_total, derivative)
-        return P[:, self.free_dofs].tocsr()
+        return x
+
+    def field_operator(self, field: str, x, derivative: int = 0) -> sp.csr_matrix:
+        """Sparse (len(x), n) map from free dofs to ``field`` in {"w", "u_b", "u_t"} (m) or its
+        x-derivative (``derivative=1``) at points x (m)."""
+        if field not in FIELDS:
+            raise ValueError(f"field must be one of w, u_b, u_t (got {field!r})")
+        if derivative not in (0, 1):
+            raise ValueError(f"derivative must be 0 or 1 (got {derivative!r})")
+        return self._probe(field, self._points(x), derivative)[:, self.free_dofs].tocsr()
 
     def gamma_operator(self, x) -> sp.csr_matrix:
         """Sparse (len(x), n): core shear strain gamma = (u_t - u_b)/h_c + (d/h_c) w' at points x."""
-        return (
-            (self.field_operator("u_t", x) - self.field_operator("u_b", x)) / self.h_core
-            + (self.d / self.h_core) * self.field_operator("w", x, derivative=1)
-        ).tocsr()
+        return self._shear_strain_operator(self._points(x))[:, self.free_dofs].tocsr()
 
     def deflection_operator(self, x) -> sp.csr_matrix:
         """Sparse (len(x), n): transverse deflection w (m) at points x (m)."""
@@ -363,7 +407,7 @@ class Beam1D:
         phi = np.asarray(phi)
         if self.support == "cantilever":
             return self.length, complex((self.deflection_operator([self.length]) @ phi)[0])
-        nodal = np.abs(self.expand(phi)[self._bw.nodal_dofs[0]])
+        nodal = np.abs(self.expand(phi)[self.basis.nodal_dofs[0]])
         k = int(np.argmax(nodal))
         x_nodes = self.mesh.p[0]
         x = np.linspace(x_nodes[max(k - 1, 0)], x_nodes[min(k + 1, x_nodes.size - 1)], 65)
@@ -388,7 +432,7 @@ class Beam1D:
 
         ``-M @ rigid_translation()`` differs from it by the mass coupling of the fixed dofs."""
         r = self.interpolate(w=np.ones_like, dw=np.zeros_like)
-        return -(self._M_full @ r)[self.free_dofs]
+        return -(self.M_full @ r)[self.free_dofs]
 
     def core_stiffness(self, G_q) -> sp.csr_matrix:
         """B_core^T diag(w_core G_q) B_core; G_q (Pa) scalar or (n_q,), real or complex."""

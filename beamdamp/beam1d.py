@@ -50,11 +50,14 @@ constrain the exact modes (for a simply supported sandwich the exact face displa
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 import scipy.sparse as sp
-from skfem import (Basis, BilinearForm, Element, ElementComposite, ElementLineHermite, ElementLineP2,
-                   MeshLine, asm, condense)
+from skfem import (Basis, BilinearForm, Element, ElementComposite, ElementLineHermite, ElementLineP0,
+                   ElementLineP2, asm, condense)
 from skfem.element import DiscreteField
+from skfem.mesh import MeshLine1
 
 FIELDS = ("w", "u_b", "u_t")
 
@@ -146,6 +149,32 @@ class SlopeOf(Element):
         return (DiscreteField(slope(self.elem.gbasis(mapping, X, i, tind=tind)[0])),)
 
 
+@dataclass(repr=False)
+class SortedMeshLine(MeshLine1):
+    """``MeshLine`` on increasing nodes x_0 < ... < x_n, element e = [x_e, x_e+1], whose element
+    finder (used by ``Basis.probes``) is a binary search: skfem's compares every point with every
+    element, O(points x elements), ~20 s for the core points of 10000 elements. A point on a node
+    belongs to the element on its right (the last node to the last element), as in skfem.
+
+    Example: ``SortedMeshLine.on(np.linspace(0, 1, 5)).element_finder()(np.array([0.3, 1.0]))`` -> [1, 3]
+    """
+
+    @classmethod
+    def on(cls, x_nodes: np.ndarray) -> "SortedMeshLine":
+        e = np.arange(len(x_nodes) - 1, dtype=np.int32)
+        return cls(np.atleast_2d(np.asarray(x_nodes, dtype=float)), np.vstack((e, e + 1)))
+
+    def element_finder(self, mapping=None):
+        x_nodes, last = self.p[0], self.t.shape[1] - 1
+
+        def finder(x):
+            if np.any((x < x_nodes[0]) | (x > x_nodes[-1])):
+                raise ValueError("Point is outside of the mesh.")
+            return np.minimum(np.searchsorted(x_nodes, x, side="right") - 1, last).astype(np.int32)
+
+        return finder
+
+
 def _check_positive(name: str, value: float, allow_zero: bool = False) -> float:
     value = float(value)
     if not np.isfinite(value) or value < 0 or (value == 0 and not allow_zero):
@@ -217,7 +246,7 @@ class Beam1D:
         self.rotary_inertia = bool(rotary_inertia)
         self.d = self.h_core + 0.5 * (self.h_bottom + self.h_top)
 
-        self.mesh = MeshLine(np.linspace(0.0, self.length, self.n_elements + 1)).with_boundaries(
+        self.mesh = SortedMeshLine.on(np.linspace(0.0, self.length, self.n_elements + 1)).with_boundaries(
             {"left": lambda x: x[0] == 0.0, "right": lambda x: x[0] == self.length})
         element = ElementComposite(ElementLineHermite(), ElementLineP2(), ElementLineP2())
         try:
@@ -227,19 +256,24 @@ class Beam1D:
             raise ValueError(f"n_elements = {self.n_elements} (model.elements): elements of "
                              f"{self.length / self.n_elements:.3g} m are too short for the cubic Hermite basis "
                              "in double precision; use fewer elements") from None
-        self.core_basis = Basis(self.mesh, element, intorder=_INTORDER_CORE)
+        # the core's material points: the Gauss points of the 3-point rule (any element has them)
+        self.core_points = Basis(self.mesh, ElementLineP0(), intorder=_INTORDER_CORE)
         self.n_total = self.basis.N
-        # per field: its global dofs and a basis of its own numbering of them (for probes)
+        # per field: its global dofs, and bases numbering them as split_indices does (skfem's Dofs
+        # of the field's element alone), for probes of the field and of its slope; the quadrature
+        # of these is never used (one point)
         self._field_dofs = dict(zip(FIELDS, self.basis.split_indices()))
-        self._field_basis = dict(zip(FIELDS, self.basis.split_bases()))
-        self._slope_basis = {f: Basis(self.mesh, SlopeOf(e), intorder=0)
-                             for f, e in zip(FIELDS, element.elems)}
+        hermite, p2 = element.elems[0], element.elems[1]
+        values = {e: Basis(self.mesh, e, intorder=1) for e in (hermite, p2)}
+        slopes = {e: Basis(self.mesh, SlopeOf(e), intorder=1) for e in (hermite, p2)}
+        self._field_basis = {"w": values[hermite], "u_b": values[p2], "u_t": values[p2]}
+        self._slope_basis = {"w": slopes[hermite], "u_b": slopes[p2], "u_t": slopes[p2]}
 
         self._assemble_full()
         self._apply_support()
 
     # ----------------------------------------------------------------- assembly
-    def form_parameters(self) -> dict[str, float]:
+    def _form_parameters(self) -> dict[str, float]:
         """The section constants the forms read (SI): EI_0, EA_b, EA_t; m, rhoA_b, rhoA_t, rhoA_c,
         rhoI_0 (0 without rotary inertia); h_b, h_t (for u_1, u_2)."""
         b, hb, hc, ht = self.width, self.h_bottom, self.h_core, self.h_top
@@ -259,12 +293,12 @@ class Beam1D:
         }
 
     def _assemble_full(self) -> None:
-        p = self.form_parameters()
+        p = self._form_parameters()
         self.K_faces_full = asm(face_strain_energy, self.basis, **p)
         self.M_transverse_full = asm(transverse_inertia, self.basis, **p)
         self.M_full = self.M_transverse_full + asm(axial_inertia, self.basis, **p)
-        self.x_core = np.asarray(self.core_basis.global_coordinates())[0].ravel()
-        self.w_core = self.core_basis.dx.ravel() * self.width * self.h_core
+        self.x_core = np.asarray(self.core_points.global_coordinates())[0].ravel()
+        self.w_core = self.core_points.dx.ravel() * self.width * self.h_core
         self.B_core_full = self._shear_strain_operator(self.x_core)
 
     # the names tests/beam/test_frf.py reads (full matrices before supports)
@@ -451,14 +485,12 @@ class Beam1D:
         """Section properties (SI): face axial/bending stiffnesses, mass per length, the monolithic
         (rigid-core) bending stiffness EI_inf = E_bI_b + E_tI_t + d^2 (E_bA_b E_tA_t)/(E_bA_b + E_tA_t)
         and the faces-alone one EI_0 = E_bI_b + E_tI_t."""
-        b = self.width
-        EA_b, EA_t = self.E_bottom * b * self.h_bottom, self.E_top * b * self.h_top
-        EI_0 = b * (self.E_bottom * self.h_bottom**3 + self.E_top * self.h_top**3) / 12.0
+        p = self._form_parameters()
+        EA_b, EA_t = p["EA_b"], p["EA_t"]
         return {
             "EA_bottom": EA_b,
             "EA_top": EA_t,
-            "EI_faces": EI_0,
-            "EI_monolithic": EI_0 + self.d**2 * EA_b * EA_t / (EA_b + EA_t),
-            "mass_per_length": b * (self.rho_bottom * self.h_bottom + self.rho_core * self.h_core
-                                    + self.rho_top * self.h_top),
+            "EI_faces": p["EI_0"],
+            "EI_monolithic": p["EI_0"] + self.d**2 * EA_b * EA_t / (EA_b + EA_t),
+            "mass_per_length": p["m"],
         }

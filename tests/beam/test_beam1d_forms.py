@@ -40,6 +40,11 @@ def dof_keys(beam) -> np.ndarray:
     return keys
 
 
+def _full(beam, name: str, before: str):
+    """A matrix on all dofs: public since the forms version, a private attribute before it."""
+    return getattr(beam, name) if hasattr(beam, name) else getattr(beam, before)
+
+
 def operators(beam) -> dict[str, np.ndarray]:
     """Everything Beam1D exposes, as dense arrays: full matrices on all dofs, the rest on the free ones."""
     rng = np.random.default_rng(0)
@@ -47,9 +52,9 @@ def operators(beam) -> dict[str, np.ndarray]:
     out = {
         "keys": dof_keys(beam),
         "free": beam.free_dofs,
-        "M_full": beam._M_full.toarray(),
-        "K_faces_full": beam._K_faces_full.toarray(),
-        "B_full": beam._B_full.toarray(),
+        "M_full": _full(beam, "M_full", "_M_full").toarray(),
+        "K_faces_full": _full(beam, "K_faces_full", "_K_faces_full").toarray(),
+        "B_full": _full(beam, "B_core_full", "_B_full").toarray(),
         "M": beam.M.toarray(),
         "M_transverse": beam.M_transverse.toarray(),
         "K_faces": beam.K_faces.toarray(),
@@ -86,7 +91,6 @@ def write(path: Path) -> None:
         for key, value in operators(build(name)).items():
             arrays[f"{name}/{key}"] = value
     np.savez_compressed(path, **arrays)
-
 
 
 REFERENCE = Path(__file__).parent / "data" / "beam1d_5b83a71.npz"
@@ -161,6 +165,38 @@ def test_operators_equal_the_hand_assembled_ones(reference, name):
         _close_rows(new[key][free], old[key])
     assert new["rigid_modes"].shape == old["rigid_modes"].shape
     _close_rows(new["rigid_modes"][free].T, old["rigid_modes"].T)
+
+def test_sorted_mesh_line_finds_the_elements_skfem_finds():
+    from skfem import MeshLine
+
+    from beamdamp.beam1d import SortedMeshLine
+
+    nodes = np.sort(np.concatenate([[0.0, 1.0], np.random.default_rng(3).random(9)]))
+    x = np.concatenate([nodes, np.random.default_rng(4).random(50)])     # on every node, and inside
+    fast = SortedMeshLine.on(nodes).element_finder()(x)
+    np.testing.assert_array_equal(fast, MeshLine(nodes).element_finder()(x))
+    with pytest.raises(ValueError, match="outside"):
+        SortedMeshLine.on(nodes).element_finder()(np.array([1.5]))
+
+
+def test_slope_probes_differentiate_the_interpolants_exactly():
+    # P2 holds x^2 and the Hermite cubic holds x^3 exactly: their slopes at any point are 2x, 3x^2
+    from skfem import Basis, ElementLineHermite, ElementLineP2
+
+    from beamdamp.beam1d import SlopeOf, SortedMeshLine
+
+    mesh = SortedMeshLine.on(np.linspace(0.0, 2.0, 6))
+    x = np.array([[0.0, 0.13, 0.4, 1.7, 2.0]])
+    p2 = Basis(mesh, ElementLineP2())
+    u = p2.doflocs[0] ** 2
+    np.testing.assert_allclose(Basis(mesh, SlopeOf(ElementLineP2())).probes(x) @ u, 2 * x[0], rtol=1e-13)
+    hermite = Basis(mesh, ElementLineHermite())
+    w = np.empty(hermite.N)
+    w[hermite.nodal_dofs[0]], w[hermite.nodal_dofs[1]] = mesh.p[0] ** 3, 3 * mesh.p[0] ** 2
+    np.testing.assert_allclose(hermite.probes(x) @ w, x[0] ** 3, rtol=1e-12, atol=1e-14)
+    np.testing.assert_allclose(Basis(mesh, SlopeOf(ElementLineHermite())).probes(x) @ w, 3 * x[0] ** 2,
+                               rtol=1e-12, atol=1e-14)
+
 
 if __name__ == "__main__":
     write(Path(sys.argv[1]))

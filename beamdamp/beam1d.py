@@ -312,8 +312,8 @@ class Beam1D:
         self.fixed_dofs = np.unique(np.concatenate(fixed)).astype(int) if fixed else np.zeros(0, dtype=int)
         self.free_dofs = self.basis.complement_dofs(self.fixed_dofs).astype(int)
         self.n = self.free_dofs.size
-        self.M = condense(self.M_full, D=self.fixed_dofs, expand=False).tocsr()
-        self.K_faces = condense(self.K_faces_full, D=self.fixed_dofs, expand=False).tocsr()
+        K_faces, M = condense(self.K_faces_full, self.M_full, D=self.fixed_dofs, expand=False)
+        self.K_faces, self.M = K_faces.tocsr(), M.tocsr()
         self.M_transverse = condense(self.M_transverse_full, D=self.fixed_dofs, expand=False).tocsr()
         self.B_core = self.B_core_full[:, self.free_dofs].tocsr()
         self.K_core_unit = _weighted_gram(self.B_core, self.w_core)

@@ -91,3 +91,15 @@ def test_iwan_cantilever_example(tmp_path):
         f = [r["frequency_hz"] for r in mode["curve"]]
         assert np.all(np.diff(f) < 0)                       # softening with amplitude
     assert not s["modes"][0]["peak_loss_factor"]["at_range_end"]
+
+
+def test_iwan_core_frf_softens_and_damps_more_with_force():
+    # the equivalent-linear FRF at two force levels: the Masing core softens and dissipates more
+    peaks = []
+    for force in (0.005, 0.05):
+        s = beamdamp.run(scene(IWAN, {"type": "frf", "f_min": 20.0, "f_max": 120.0, "n_frequencies": 40,
+                                      "force": force}))
+        assert s["fidelity"]["choice"] == "equivalent-linear" and s["law"]["class"] == "MasingLaw"
+        peaks.append(s["peaks"][0])
+    assert peaks[1]["frequency_hz"] < peaks[0]["frequency_hz"]
+    assert peaks[1]["loss_factor"] > 2 * peaks[0]["loss_factor"]

@@ -210,6 +210,8 @@ class Beam1D:
         f = beam.point_force(0.15)                   # unit transverse force at mid-span
     """
 
+    model_kind = "beam1d"    # summary.json model.kind; what writers and analyses branch on
+
     def __init__(
         self,
         *,

@@ -181,7 +181,7 @@ def write_series(outdir: Path, name: str, beam, vectors, labels, steps, G_q=None
     for j, (label, step) in enumerate(zip(labels, steps)):
         u = vectors[:, j]
         u = normalise_shape(beam, u) if normalise else u
-        if hasattr(beam, "basis"):              # plane2d: its own 2D mesh
+        if getattr(beam, "model_kind", "beam1d") == "plane2d":   # its own 2D mesh
             files.append(write_plane2d_vtu(folder / f"{label}.vtu", beam, u))
         else:
             files.append(write_vtu(folder / f"{label}.vtu", beam, u, G_q))

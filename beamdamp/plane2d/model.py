@@ -116,6 +116,8 @@ class Plane2D:
         K = model.stiffness(0.2e6 * (1 + 0.3j)); M = model.M
     """
 
+    model_kind = "plane2d"   # summary.json model.kind; what writers and analyses branch on
+
     def __init__(self, *, length: float, width: float, layers: Sequence[Layer], support: str,
                  plane: str = "stress", n_elements: int = DEFAULT_ELEMENTS,
                  layer_elements: int | Sequence[int] | None = None, core: int | None = None) -> None:

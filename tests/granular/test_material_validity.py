@@ -58,8 +58,10 @@ def test_granular_calibration_key():
     assert any("3.4 decade(s) outside" in w for w in core.params["warnings"])
     inside = build_material({**base, "P": 2e8, "gamma_design": 0.05}, "materials.core")
     assert inside.params["warnings"] == []
-    with pytest.raises(ValueError, match="beamdamp material from-grains"):
-        build_material({**base, "calibration": "dem"}, "materials.core")
+    # "dem": built with the effective-medium law as a stand-in, which the runner replaces by the
+    # campaign's (beamdamp.nonlinear.grains; tests/campaign/test_calibration_dem.py)
+    dem = build_material({**base, "calibration": "dem"}, "materials.core")
+    assert dem.params["calibration"] == "dem" and dem.params["dem_n"] == 250
     with pytest.raises(ValueError, match="calibration"):
         build_material({**base, "calibration": "fit"}, "materials.core")
 

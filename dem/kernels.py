@@ -160,39 +160,28 @@ def hertz_mindlin(delta, Rstar, Estar, Gstar, slip, nx, ny, nz, vx, vy, vz, xi0,
     return fn, -kt * t0, -kt * t1, -kt * t2, t0, t1, t2, diss, sliding
 
 
-@njit(cache=True, inline="always")
-def _sphere_overlap(i, j, x, r):
-    """Geometry of spheres i, j: (touching, x_j - x_i (3), 1/|x_j - x_i|, unit normal n (3),
-    r_i + r_j, overlap delta, levers a_i = r_i - delta/2, a_j = r_j - delta/2)."""
+@njit(cache=True, inline="always", fastmath=_FAST)
+def _pair(i, j, x, v, w, r, xi, p, Estar, Gstar, slip, dt_inc):
+    """Contact of spheres i < j with history slot p. Returns (in_contact, force on j (3),
+    c = n x (k_t xi) (torque on i is a_i c, on j a_j c), a_i, a_j, dissipation)."""
     dx = x[j, 0] - x[i, 0]
     dy = x[j, 1] - x[i, 1]
     dz = x[j, 2] - x[i, 2]
     d2 = dx * dx + dy * dy + dz * dz
     rs = r[i] + r[j]
     if d2 >= rs * rs:
-        return False, dx, dy, dz, 0.0, 0.0, 0.0, 0.0, rs, 0.0, 0.0, 0.0
+        xi[p, 0] = 0.0
+        xi[p, 1] = 0.0
+        xi[p, 2] = 0.0
+        return False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     d = math.sqrt(d2)
     inv_d = 1.0 / d
+    nx = dx * inv_d
+    ny = dy * inv_d
+    nz = dz * inv_d
     delta = rs - d
-    return (True, dx, dy, dz, inv_d, dx * inv_d, dy * inv_d, dz * inv_d, rs, delta, r[i] - 0.5 * delta,
-            r[j] - 0.5 * delta)
-
-
-@njit(cache=True, inline="always")
-def _clear(hist, p):
-    hist[p, 0] = 0.0
-    hist[p, 1] = 0.0
-    hist[p, 2] = 0.0
-
-
-@njit(cache=True, inline="always", fastmath=_FAST)
-def _pair(i, j, x, v, w, r, xi, p, Estar, Gstar, slip, dt_inc):
-    """Contact of spheres i < j with history slot p. Returns (in_contact, force on j (3),
-    c = n x (k_t xi) (torque on i is a_i c, on j a_j c), a_i, a_j, dissipation)."""
-    hit, dx, dy, dz, inv_d, nx, ny, nz, rs, delta, ai, aj = _sphere_overlap(i, j, x, r)
-    if not hit:
-        _clear(xi, p)
-        return False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    ai = r[i] - 0.5 * delta
+    aj = r[j] - 0.5 * delta
     # contact-point velocity of j relative to i: v_j + w_j x (-a_j n) - v_i - w_i x (a_i n)
     cwx = ai * (w[i, 1] * nz - w[i, 2] * ny) + aj * (w[j, 1] * nz - w[j, 2] * ny)
     cwy = ai * (w[i, 2] * nx - w[i, 0] * nz) + aj * (w[j, 2] * nx - w[j, 0] * nz)
@@ -213,38 +202,6 @@ def _pair(i, j, x, v, w, r, xi, p, Estar, Gstar, slip, dt_inc):
     return True, fn * nx + ftx, fn * ny + fty, fn * nz + ftz, cx, cy, cz, ai, aj, diss
 
 
-@njit(cache=True, inline="always")
-def _scatter(i, j, f, tq, fx, fy, fz, cx, cy, cz, ai, aj):
-    """Serial scatter of one pair: force (fx, fy, fz) on j and its opposite on i, torques a_i c on i
-    and a_j c on j."""
-    f[i, 0] -= fx
-    f[i, 1] -= fy
-    f[i, 2] -= fz
-    f[j, 0] += fx
-    f[j, 1] += fy
-    f[j, 2] += fz
-    tq[i, 0] += ai * cx
-    tq[i, 1] += ai * cy
-    tq[i, 2] += ai * cz
-    tq[j, 0] += aj * cx
-    tq[j, 1] += aj * cy
-    tq[j, 2] += aj * cz
-
-
-@njit(cache=True, inline="always")
-def _store(p, fp, tp, fx, fy, fz, cx, cy, cz, ai, aj):
-    """The parallel variant's per-pair buffers: force on j into fp[p], torques into tp[p]."""
-    fp[p, 0] = fx
-    fp[p, 1] = fy
-    fp[p, 2] = fz
-    tp[p, 0] = ai * cx
-    tp[p, 1] = ai * cy
-    tp[p, 2] = ai * cz
-    tp[p, 3] = aj * cx
-    tp[p, 4] = aj * cy
-    tp[p, 5] = aj * cz
-
-
 @njit(cache=True, fastmath=_FAST)
 def pair_forces_serial(x, v, w, r, start, js, xi, f, tq, Estar, Gstar, slip, dt_inc):
     """Add the sphere–sphere contact forces and torques to f, tq (serial scatter over the half
@@ -255,7 +212,18 @@ def pair_forces_serial(x, v, w, r, start, js, xi, f, tq, Estar, Gstar, slip, dt_
             j = js[p]
             hit, fx, fy, fz, cx, cy, cz, ai, aj, dp = _pair(i, j, x, v, w, r, xi, p, Estar, Gstar, slip, dt_inc)
             if hit:
-                _scatter(i, j, f, tq, fx, fy, fz, cx, cy, cz, ai, aj)
+                f[i, 0] -= fx
+                f[i, 1] -= fy
+                f[i, 2] -= fz
+                f[j, 0] += fx
+                f[j, 1] += fy
+                f[j, 2] += fz
+                tq[i, 0] += ai * cx
+                tq[i, 1] += ai * cy
+                tq[i, 2] += ai * cz
+                tq[j, 0] += aj * cx
+                tq[j, 1] += aj * cy
+                tq[j, 2] += aj * cz
                 diss += dp
     return diss
 
@@ -305,7 +273,15 @@ def pair_forces_parallel(x, v, w, r, start, js, xi, f, tq, Estar, Gstar, slip, d
         for p in range(start[i], start[i + 1]):
             j = js[p]
             hit, fx, fy, fz, cx, cy, cz, ai, aj, d = _pair(i, j, x, v, w, r, xi, p, Estar, Gstar, slip, dt_inc)
-            _store(p, fp, tp, fx, fy, fz, cx, cy, cz, ai, aj)
+            fp[p, 0] = fx
+            fp[p, 1] = fy
+            fp[p, 2] = fz
+            tp[p, 0] = ai * cx
+            tp[p, 1] = ai * cy
+            tp[p, 2] = ai * cz
+            tp[p, 3] = aj * cx
+            tp[p, 4] = aj * cy
+            tp[p, 5] = aj * cz
             dp[p] = d
     _gather_pairs(start, tr_start, tr_pair, fp, tp, f, tq)
     diss = 0.0
@@ -389,10 +365,24 @@ def _pair_yade(i, j, x, v, w, r, fs, p, Estar, Gstar, mu, dt_inc):
     previous normal); Yade's shear increment (avoidGranularRatcheting) uses the full radii and
     scales the translational relative velocity by (r_i + r_j) / |x_j - x_i|. Returns (in_contact,
     force on j (3), c (torque on i is a_i c, on j a_j c), a_i, a_j, D_slip, D_nc)."""
-    hit, dx, dy, dz, inv_d, nx, ny, nz, rs, delta, ai, aj = _sphere_overlap(i, j, x, r)
-    if not hit:
-        _clear(fs, p)
+    dx = x[j, 0] - x[i, 0]
+    dy = x[j, 1] - x[i, 1]
+    dz = x[j, 2] - x[i, 2]
+    d2 = dx * dx + dy * dy + dz * dz
+    rs = r[i] + r[j]
+    if d2 >= rs * rs:
+        fs[p, 0] = 0.0
+        fs[p, 1] = 0.0
+        fs[p, 2] = 0.0
         return False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    d = math.sqrt(d2)
+    inv_d = 1.0 / d
+    nx = dx * inv_d
+    ny = dy * inv_d
+    nz = dz * inv_d
+    delta = rs - d
+    ai = r[i] - 0.5 * delta
+    aj = r[j] - 0.5 * delta
     rvx = v[j, 0] - v[i, 0]
     rvy = v[j, 1] - v[i, 1]
     rvz = v[j, 2] - v[i, 2]
@@ -442,7 +432,18 @@ def pair_forces_serial_yade(x, v, w, r, start, js, fs, f, tq, Estar, Gstar, mu, 
             hit, fx, fy, fz, cx, cy, cz, ai, aj, ds, dn = _pair_yade(i, j, x, v, w, r, fs, p, Estar, Gstar,
                                                                      mu, dt_inc)
             if hit:
-                _scatter(i, j, f, tq, fx, fy, fz, cx, cy, cz, ai, aj)
+                f[i, 0] -= fx
+                f[i, 1] -= fy
+                f[i, 2] -= fz
+                f[j, 0] += fx
+                f[j, 1] += fy
+                f[j, 2] += fz
+                tq[i, 0] += ai * cx
+                tq[i, 1] += ai * cy
+                tq[i, 2] += ai * cz
+                tq[j, 0] += aj * cx
+                tq[j, 1] += aj * cy
+                tq[j, 2] += aj * cz
                 diss += ds
                 dnc += dn
     return diss, dnc
@@ -459,7 +460,15 @@ def pair_forces_parallel_yade(x, v, w, r, start, js, fs, f, tq, Estar, Gstar, mu
             j = js[p]
             hit, fx, fy, fz, cx, cy, cz, ai, aj, ds, dn = _pair_yade(i, j, x, v, w, r, fs, p, Estar, Gstar,
                                                                      mu, dt_inc)
-            _store(p, fp, tp, fx, fy, fz, cx, cy, cz, ai, aj)
+            fp[p, 0] = fx
+            fp[p, 1] = fy
+            fp[p, 2] = fz
+            tp[p, 0] = ai * cx
+            tp[p, 1] = ai * cy
+            tp[p, 2] = ai * cz
+            tp[p, 3] = aj * cx
+            tp[p, 4] = aj * cy
+            tp[p, 5] = aj * cz
             dp[p] = ds
             dq[p] = dn
     _gather_pairs(start, tr_start, tr_pair, fp, tp, f, tq)
@@ -801,14 +810,30 @@ def build_neighbour_list(x, r, skin, old_start, old_js, old_xi):
 # --------------------------------------------------------------------------------------------
 # time stepping
 # --------------------------------------------------------------------------------------------
+# copies as loops: a slice assignment compiles its shape-mismatch error message (string
+# formatting), a large part of the first-run compilation
+@njit(cache=True, inline="always")
+def _fill(a, value):
+    for i in range(a.shape[0]):
+        for k in range(a.shape[1]):
+            a[i, k] = value
+
+
+@njit(cache=True, inline="always")
+def _copy(src, dst):
+    for i in range(src.shape[0]):
+        for k in range(src.shape[1]):
+            dst[i, k] = src[i, k]
+
+
 @njit(cache=True)
 def compute_forces(g, pairs, walls, par, dt_inc):
     """Total contact force/torque (g.f, g.tq), local damping force (g.fd, g.tqd) and gravity at the
     current positions, with the history advanced over dt_inc (0: re-evaluation only). Returns
     (friction dissipation (J), wall power (W), energy taken out by Yade's non-potential incremental
     spring (J), 0 with the default conventions)."""
-    g.f[:, :] = 0.0
-    g.tq[:, :] = 0.0
+    _fill(g.f, 0.0)
+    _fill(g.tq, 0.0)
     x, v, w, r, f, tq, start, js, xi = g.x, g.v, g.w, g.r, g.f, g.tq, pairs.start, pairs.js, pairs.xi
     E, G = par.Estar, par.Gstar
     if par.yade:
@@ -884,7 +909,7 @@ def rebuild_pairs(g, pairs, par):
     new per-pair buffers for the parallel variant). Returns the new :class:`Pairs`."""
     start, js, xi, tr_start, tr_pair = build_neighbour_list(g.x, g.r, par.skin, pairs.start, pairs.js,
                                                             pairs.xi)
-    g.x_build[:, :] = g.x
+    _copy(g.x, g.x_build)
     fp, tp, dp, dq = pairs.fp, pairs.tp, pairs.dp, pairs.dq
     if par.parallel:
         fp = np.empty((js.shape[0], 3))
@@ -918,7 +943,7 @@ def run_steps(n_steps, dt, g, pairs, walls, par, acc, counters):
             pairs = rebuild_pairs(g, pairs, par)
             counters[1] += 1
         if par.yade:
-            walls.cur_prev[:, :] = walls.cur
+            _copy(walls.cur, walls.cur_prev)
         wall_geometry(acc[0], walls)
         diss, power, dnc = compute_forces(g, pairs, walls, par, dt)
         if par.yade:

@@ -495,9 +495,7 @@ def _shear_row(sim, m, derived: dict) -> list[float]:
     """One timeseries.csv row (order of measure.TIMESERIES_COLUMNS) from an engine measurement."""
     n = sim.step - derived["shear_start_step"]
     t = n * derived["dt"]
-    # the phase from the integer step count: exactly periodic, gamma = 0 exactly at cycle boundaries
-    # (the engine's theta(t) agrees to round-off)
-    theta = derived["theta_m"] * np.sin(2.0 * np.pi * (n % derived["steps_per_cycle"]) / derived["steps_per_cycle"])
+    theta = _shear_theta(n, derived)
     sides = _shear_sides(sim, derived)
     V = float(np.prod(sides))
     moment = np.asarray(_field(m, "wall_moment"))
@@ -515,6 +513,12 @@ def _shear_row(sim, m, derived: dict) -> list[float]:
         float(_field(m, "n_sliding")) / n_contacts if n_contacts else 0.0,
         e_kin, e_el, d_fric, d_damp, w_walls, float(_field(m, "dissipated_incremental")), V,
     ]
+
+
+def _shear_theta(n: int, derived: dict) -> float:
+    """The x walls' angle after n shear steps, from the integer step count: exactly periodic,
+    0 exactly at cycle boundaries (the engine's theta(t) agrees to round-off)."""
+    return derived["theta_m"] * np.sin(2.0 * np.pi * (n % derived["steps_per_cycle"]) / derived["steps_per_cycle"])
 
 
 def _shear_sides(sim, derived: dict) -> np.ndarray:
@@ -872,8 +876,7 @@ class _Driver:
                 continue
             engine_s += self.advance(chunk)
             done += chunk
-            step = sim.step - d["shear_start_step"]
-            theta = d["theta_m"] * np.sin(2.0 * np.pi * (step % d["steps_per_cycle"]) / d["steps_per_cycle"])
+            theta = _shear_theta(sim.step - d["shear_start_step"], d)
             sides = _shear_sides(sim, d)
             _, P = _wall_stress_state({"wall_force": sim.wall_force}, sides, theta)
             H = float(sides[1])

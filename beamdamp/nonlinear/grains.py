@@ -108,6 +108,7 @@ def calibrate_scene(scene, log=None):
     name = scene.layers["core"].material
     params = scene.core.params
     record = {"calibration": "dem"}
+    base = scene.source.parent if scene.source is not None else None   # resolves the scene's relative files
     if params.get("dem_gamma_range"):
         lo, hi = params["dem_gamma_range"]
         record["strain_range_source"] = "dem_gamma_range"
@@ -115,7 +116,6 @@ def calibrate_scene(scene, log=None):
         data = copy.deepcopy(scene.raw)
         _core_table(data, name)["calibration"] = "emt"
         data["output"] = {"vtk": False, "plots": False}
-        base = scene.source.parent if scene.source is not None else None
         t0 = time.perf_counter()
         emt = run_scene(scene_from_dict(data, base_dir=base))
         found = strain_range(emt)
@@ -149,9 +149,9 @@ def calibrate_scene(scene, log=None):
         record["cache"] = "computed"
     record["campaign_s"] = time.perf_counter() - t0
     data = copy.deepcopy(scene.raw)
-    _core_table(data, name).clear()
-    _core_table(data, name).update({"model": "file", "file": str(material)})
-    base = scene.source.parent if scene.source is not None else None
+    core = _core_table(data, name)
+    core.clear()
+    core.update({"model": "file", "file": str(material)})
     calibrated = scene_from_dict(data, base_dir=base, source=scene.source)
     calibrated.core.params["calibration_record"] = record
     return calibrated

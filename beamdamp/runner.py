@@ -113,17 +113,17 @@ def header_model(scene: Scene, beam) -> dict:
     }
 
 
-def _strain_amplitudes(result):
+def reported_strain_amplitudes(result):
     """Every core strain amplitude an analysis reports: the values of its ``gamma_max`` keys."""
     if isinstance(result, dict):
         for key, value in result.items():
             if key == "gamma_max" and isinstance(value, (int, float)):
                 yield float(value)
             else:
-                yield from _strain_amplitudes(value)
+                yield from reported_strain_amplitudes(value)
     elif isinstance(result, (list, tuple)):
         for value in result:
-            yield from _strain_amplitudes(value)
+            yield from reported_strain_amplitudes(value)
 
 
 def core_material_warnings(scene: Scene, result: dict) -> list[str]:
@@ -146,7 +146,7 @@ def core_material_warnings(scene: Scene, result: dict) -> list[str]:
                 out += validity_warnings(validity, None, max(values), params.get("validity_source", "the core material"))
     if "gamma_min" in validity:
         source = params.get("validity_source", "the core material")
-        strains = list(_strain_amplitudes(result))
+        strains = list(reported_strain_amplitudes(result))
         if strains:
             out += validity_warnings(validity, strains, None, source)
         else:

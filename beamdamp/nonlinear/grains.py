@@ -85,9 +85,9 @@ def campaign_spec(params: dict, gamma_m: list[float]) -> dict:
 
 def strain_range(summary: dict) -> tuple[float, float] | None:
     """Smallest and largest core strain amplitude an analysis summary reports (``gamma_max``)."""
-    from beamdamp.runner import _strain_amplitudes
+    from beamdamp.runner import reported_strain_amplitudes
 
-    values = [g for g in _strain_amplitudes(summary) if g > 0 and math.isfinite(g)]
+    values = [g for g in reported_strain_amplitudes(summary) if g > 0 and math.isfinite(g)]
     return (min(values), max(values)) if values else None
 
 

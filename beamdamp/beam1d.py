@@ -483,6 +483,40 @@ class Beam1D:
         """K = K_faces + B_core^T diag(w_core G_q) B_core (N/m); G_q (Pa) scalar or per point."""
         return (self.K_faces + self.core_stiffness(G_q)).tocsr()
 
+    # ------------------------------------------- the BeamModel protocol (beamdamp.model)
+    RIGID_DESCRIPTION = {
+        "simply-supported": "axial translation of both faces (not fixed by the supports)",
+        "free-free": "transverse translation, rotation, axial translation",
+    }
+
+    @property
+    def rigid_description(self) -> str:
+        """The zero-frequency motions the support leaves (summary.json ``rigid_modes``)."""
+        return self.RIGID_DESCRIPTION.get(self.support, "none")
+
+    def solve_modes(self, G_q, n_modes: int):
+        """``beamdamp.analyses.modal.beam1d_modes`` of this beam (banded shift-invert Lanczos/Arnoldi)."""
+        from beamdamp.analyses.modal import beam1d_modes
+
+        return beam1d_modes(self, G_q, n_modes)
+
+    def normalise_shape(self, u: np.ndarray) -> np.ndarray:
+        """Scale a (complex) shape so that its largest displacement component (|w|, or |u_b|, |u_t|
+        for an axial mode, sampled at 4 points per element) is 1 and real."""
+        x = np.linspace(0.0, self.length, 4 * self.n_elements + 1)
+        samples = np.concatenate([self.field_operator(f, x) @ u for f in FIELDS])
+        shape = u / samples[np.argmax(np.abs(samples))]
+        return shape.real if np.allclose(np.imag(shape), 0.0) else shape
+
+    def summary_model(self) -> dict:
+        """The ``model`` entry of summary.json (besides ``kind``)."""
+        return {"elements": self.n_elements, "dofs": self.n, "core_points": int(self.x_core.size),
+                "rotary_inertia": self.rotary_inertia, "support": self.support}
+
+    def description(self) -> str:
+        return (f"{self.n_elements} elements, {self.n} dofs, face rotary inertia "
+                f"{'on' if self.rotary_inertia else 'off'}")
+
     def section(self) -> dict[str, float]:
         """Section properties (SI): face axial/bending stiffnesses, mass per length, the monolithic
         (rigid-core) bending stiffness EI_inf = E_bI_b + E_tI_t + d^2 (E_bA_b E_tA_t)/(E_bA_b + E_tA_t)

@@ -21,6 +21,7 @@ import time
 from pathlib import Path
 
 from beamdamp.materials import describe_law
+from beamdamp.model import BeamModel
 from beamdamp.output.manifest import files_in, read_manifest, remove_listed, write_manifest
 from beamdamp.output.paths import check_output_path
 from beamdamp.scene import ANALYSES, MODELS, Scene, as_scene
@@ -39,16 +40,11 @@ def prepare_outdir(outdir: str | Path, force: bool = False, resume: bool = False
     return outdir
 
 
-def model_description(scene: Scene, beam) -> str:
+def model_description(scene: Scene, beam: BeamModel) -> str:
     """One line saying which model produced the numbers (``summary["fidelity"]["model"]``)."""
-    kind = scene.model["kind"]
-    if hasattr(beam, "description"):        # a model kind that describes itself (plane2d)
-        return f"{kind}: {MODELS[kind].doc}; {beam.description()}; core law {scene.core.model}"
-    return (f"{kind}: {MODELS[kind].doc}; {beam.n_elements} elements, {beam.n} dofs, "
-            f"face rotary inertia {'on' if beam.rotary_inertia else 'off'}; core law "
-            f"{scene.core.model} (linear, exact complex modulus)"
-            if scene.core.model in ("elastic", "viscoelastic")
-            else f"{kind}: {MODELS[kind].doc}; {beam.n_elements} elements, {beam.n} dofs; core law {scene.core.model}")
+    kind = beam.model_kind
+    linear = " (linear, exact complex modulus)" if scene.core.model in ("elastic", "viscoelastic") else ""
+    return f"{kind}: {MODELS[kind].doc}; {beam.description()}; core law {scene.core.model}{linear}"
 
 
 def linear_fidelity(scene: Scene) -> dict:
@@ -99,18 +95,9 @@ def run(scene: Scene | dict | str | Path, outdir: str | Path | None = None, forc
             outdir.rmdir()          # a run that failed before writing anything leaves no folder behind
 
 
-def header_model(scene: Scene, beam) -> dict:
-    """The ``model`` entry of summary.json (a model kind may give its own: ``summary_model()``)."""
-    if hasattr(beam, "summary_model"):
-        return {"kind": scene.model["kind"], **beam.summary_model()}
-    return {
-        "kind": scene.model["kind"],
-        "elements": beam.n_elements,
-        "dofs": beam.n,
-        "core_points": int(beam.x_core.size),
-        "rotary_inertia": beam.rotary_inertia,
-        "support": beam.support,
-    }
+def header_model(beam: BeamModel) -> dict:
+    """The ``model`` entry of summary.json: ``kind`` and the model's own ``summary_model()``."""
+    return {"kind": beam.model_kind, **beam.summary_model()}
 
 
 def reported_strain_amplitudes(result):
@@ -171,8 +158,11 @@ def _run(scene: Scene, outdir: Path, log) -> dict:
         calibration = scene.core.params["calibration_record"]
     t0 = time.perf_counter()
     beam = MODELS[scene.model["kind"]].build(scene)
+    if not isinstance(beam, BeamModel):
+        raise TypeError(f"model kind {scene.model['kind']!r} built a {type(beam).__name__}, which lacks members of "
+                        "beamdamp.model.BeamModel")
     t1 = time.perf_counter()
-    model = header_model(scene, beam)
+    model = header_model(beam)
     if log is not None:
         log(header_line(scene.name, scene.analysis["type"], model))
     result = ANALYSES[scene.analysis["type"]].run(scene, beam, outdir)

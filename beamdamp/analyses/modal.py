@@ -176,14 +176,17 @@ def banded_solver(A):
 
 
 def solve_modes(beam, G_q, n_modes: int) -> Modes:
-    """The ``n_modes`` lowest elastic modes of ``beam`` with core modulus ``G_q`` (Pa; scalar or
-    per core point; complex -> complex modes), by shift-invert Lanczos/Arnoldi below the spectrum
+    """The ``n_modes`` lowest elastic modes of ``beam`` (a ``beamdamp.model.BeamModel``) with core
+    modulus ``G_q`` (Pa; scalar or per core point; complex -> complex modes): the model's own
+    solver, ``beam.solve_modes`` (Beam1D: ``beam1d_modes``; Plane2D: sparse LU shift-invert)."""
+    return beam.solve_modes(G_q, n_modes)
+
+
+def beam1d_modes(beam, G_q, n_modes: int) -> Modes:
+    """``solve_modes`` of a ``Beam1D``: shift-invert Lanczos/Arnoldi below the spectrum
     (``banded_solver``).  Refuses (ValueError naming ``model.elements``) a mesh whose round-off
     error would exceed ROUNDOFF_LIMIT (``check_roundoff``) and any non-physical mode (f <= 0, or a
     negative loss factor with a passive core)."""
-    own = getattr(beam, "solve_modes", None)
-    if own is not None:             # a model kind with its own eigen-solver (plane2d: Plane2D.solve_modes)
-        return own(G_q, n_modes)
     if int(n_modes) != n_modes or n_modes < 1:
         raise ValueError(f"modes must be an integer >= 1 (got {n_modes})")
     K = beam.stiffness(G_q)
@@ -252,12 +255,6 @@ def mac(a: np.ndarray, b: np.ndarray) -> float:
     return float(abs(np.vdot(a, b)) ** 2 / (np.vdot(a, a).real * np.vdot(b, b).real))
 
 
-RIGID_DESCRIPTION = {
-    "simply-supported": "axial translation of both faces (not fixed by the supports)",
-    "free-free": "transverse translation, rotation, axial translation",
-}
-
-
 def run_modal(scene, beam, outdir: Path) -> dict:
     """The ``modal`` analysis: modes, optional MSE comparison, VTK series and mode-shape plot.
 
@@ -321,7 +318,7 @@ def linear_modal(scene, beam, outdir: Path) -> dict:
         "core_modulus_pa": {"storage": float(G_q.real.mean()), "loss": float(G_q.imag.mean())},
         "rigid_modes": {
             "count": beam.rigid_modes.shape[1],
-            "description": getattr(beam, "rigid_description", None) or RIGID_DESCRIPTION.get(beam.support, "none"),
+            "description": beam.rigid_description,
             "note": "zero-frequency motions left by the support; excluded from modes",
         },
         "modes": entries,

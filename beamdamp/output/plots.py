@@ -36,14 +36,12 @@ def save_figure(fig, path, legend_axes=(), fontsize: int = 8) -> Path:
 
 def plot_modes(path: Path, beam, modes) -> Path:
     """Deflection w(x) of each mode (real part, normalised), labelled with f (Hz) and eta."""
-    from beamdamp.output.vtk import normalise_shape
-
     plt = _pyplot()
     x = np.linspace(0.0, beam.length, 8 * beam.n_elements + 1)
     W = beam.deflection_operator(x)
     fig, ax = plt.subplots(figsize=(7, 4))
     for j in range(modes.vectors.shape[1]):
-        w = np.real(W @ normalise_shape(beam, modes.vectors[:, j]))
+        w = np.real(W @ beam.normalise_shape(modes.vectors[:, j]))
         ax.plot(x * 1e3, w, label=f"{j + 1}: {modes.frequency_hz[j]:.4g} Hz, "
                                  f"η = {modes.loss_factor[j]:.3g} ({modes.kind[j]})")
     ax.set_xlabel("x (mm)")

@@ -160,18 +160,6 @@ def write_plane2d_vtu(path: Path, model, u) -> Path:
     return Path(path)
 
 
-def normalise_shape(beam, u):
-    """Scale a (complex) shape so that its largest displacement component (|w|, or |u_b|, |u_t|
-    for an axial mode) is 1 and real (dimensionless shape, written in m); a model kind with its
-    own ``normalise_shape`` (plane2d) scales it so."""
-    if hasattr(beam, "normalise_shape"):
-        return beam.normalise_shape(u)
-    x = np.linspace(0.0, beam.length, 4 * beam.n_elements + 1)
-    samples = np.concatenate([beam.field_operator(f, x) @ u for f in ("w", "u_b", "u_t")])
-    shape = u / samples[np.argmax(np.abs(samples))]
-    return shape.real if np.allclose(np.imag(shape), 0.0) else shape
-
-
 def write_series(outdir: Path, name: str, beam, vectors, labels, steps, G_q=None, normalise=True) -> list[Path]:
     """``outdir/name/<label>.vtu`` per column of ``vectors`` and ``outdir/name.pvd``; mode shapes
     are normalised to max |w| = 1 (``normalise``), responses written as they are (m per unit load)."""
@@ -180,8 +168,8 @@ def write_series(outdir: Path, name: str, beam, vectors, labels, steps, G_q=None
     files, entries = [], []
     for j, (label, step) in enumerate(zip(labels, steps)):
         u = vectors[:, j]
-        u = normalise_shape(beam, u) if normalise else u
-        if getattr(beam, "model_kind", "beam1d") == "plane2d":   # its own 2D mesh
+        u = beam.normalise_shape(u) if normalise else u
+        if beam.model_kind == "plane2d":   # its own 2D mesh
             files.append(write_plane2d_vtu(folder / f"{label}.vtu", beam, u))
         else:
             files.append(write_vtu(folder / f"{label}.vtu", beam, u, G_q))

@@ -9,6 +9,7 @@ from constitutive.laws import DahlLaw, LawState, LinearElastic, PressureDahlLaw,
 from constitutive.linearise import complex_modulus, equivalent_loss_factor, steady_cusp, steady_loop
 from constitutive.loops import LoopMetrics, dahl_steady_loop, loop_metrics
 from constitutive.material import read_material, write_material
+from constitutive.pressure import HarmonicResponse, harmonic_response, pressure_complex_modulus, stress_under_pressure
 
 __all__ = [
     "DahlLaw", "LawState", "LinearElastic", "PressureDahlLaw", "Viscoelastic",
@@ -19,4 +20,5 @@ __all__ = [
     "predict", "predict_details",
     "PAPER", "PAPER_NOMINAL", "PaperConstants",
     "read_material", "write_material",
+    "HarmonicResponse", "harmonic_response", "pressure_complex_modulus", "stress_under_pressure",
 ]

@@ -417,6 +417,21 @@ def pressure_substeps(gamma0, gamma1, P0, R, max_change, max_substeps):
 
 
 @numba.njit(cache=True, inline="always")
+def _end_slope(t, c1, g0, g1, G_D, n_D):
+    """Dahl tangent G_D sgn(u1)|u1|^n_D at the end of an increment g0 -> g1 with the threshold c1
+    there (mean of both directions for g1 == g0; 0 at a negligible threshold)."""
+    if not c1 > _C_NEGLIGIBLE * G_D:
+        return 0.0
+    if g1 > g0:
+        slope = _rate_factor_scalar(1.0 - t / c1, n_D)
+    elif g1 < g0:
+        slope = _rate_factor_scalar(1.0 + t / c1, n_D)
+    else:
+        slope = 0.5 * (_rate_factor_scalar(1.0 - t / c1, n_D) + _rate_factor_scalar(1.0 + t / c1, n_D))
+    return G_D * slope
+
+
+@numba.njit(cache=True, inline="always")
 def _pressure_dahl_point(g0, tau_D0, g1, G_D, mu_D, P0, R, n_D, m):
     """One point over one increment in m substeps, same scheme as ``pressure_dahl_increment_numpy``;
     returns (tau_D1, tangent_D, D), D the substeps' dissipation (J/m^3)."""
@@ -429,16 +444,7 @@ def _pressure_dahl_point(g0, tau_D0, g1, G_D, mu_D, P0, R, n_D, m):
         gm = 0.5 * (ga + gb)
         t, _, dj = _dahl_point(ga, t, gb, mu_D * (P0 + R * gm * gm), G_D, n_D)
         d += dj
-    c1 = mu_D * (P0 + R * g1 * g1)
-    if not c1 > _C_NEGLIGIBLE * G_D:
-        return t, 0.0, d
-    if g1 > g0:
-        slope = _rate_factor_scalar(1.0 - t / c1, n_D)
-    elif g1 < g0:
-        slope = _rate_factor_scalar(1.0 + t / c1, n_D)
-    else:
-        slope = 0.5 * (_rate_factor_scalar(1.0 - t / c1, n_D) + _rate_factor_scalar(1.0 + t / c1, n_D))
-    return t, G_D * slope, d
+    return t, _end_slope(t, mu_D * (P0 + R * g1 * g1), g0, g1, G_D, n_D), d
 
 
 @numba.njit(cache=True)
@@ -488,3 +494,129 @@ def pressure_dahl_path(gamma, G_D, mu_D, P0, R, n_D, max_change, max_substeps, t
         t_prev, _, _ = _pressure_dahl_point(g_prev, t_prev, g, G_D, mu_D, P0, R, n_D, m)
         g_prev = g
         tau_D[i] = t_prev
+
+
+# ----------------------------------------------------------------------------------------------
+# Dahl element under a prescribed mean stress path: threshold c = mu_D max(p, 0)
+# ----------------------------------------------------------------------------------------------
+# The continuum generalisation of the law (docs/theory-law.md, Sec. 12) gives each point a friction
+# limit mu_D p at its own mean stress p, which a structural model prescribes (from its volumetric
+# strain) rather than the law (PressureDahlLaw's P0 + R gamma^2). Over one increment the strain goes
+# linearly from g0 to g1 and the mean stress from p0 to p1 along the same parameter; the increment is
+# cut into m equal substeps with c frozen at each substep's midpoint (mu_D max(p_mid, 0)) and the
+# Dahl element solved exactly on each (as ``_pressure_dahl_point``: stable, second order in the
+# substep, D >= 0 and work = delta psi + D exactly for the discrete path). p <= 0 is an unjammed
+# packing: c = 0, the Dahl element carries no stress (``_dahl_point``'s zero-threshold branch
+# releases its stored energy tau_D^2 / 2 G_D as dissipation). The tangent is the end-point slope with
+# c = mu_D max(p1, 0).
+@numba.njit(cache=True, inline="always")
+def _prescribed_pressure_dahl_point(g0, tau_D0, g1, G_D, mu_D, p0, p1, n_D, m):
+    """One point, strain g0 -> g1 and mean stress p0 -> p1 (Pa) in m substeps (comment above);
+    returns (tau_D1, tangent_D, D) in Pa, Pa, J/m^3."""
+    h = (g1 - g0) / m
+    t = tau_D0
+    d = 0.0
+    for j in range(m):
+        ga = g0 + j * h
+        gb = g1 if j == m - 1 else g0 + (j + 1) * h
+        pm = p0 + (j + 0.5) / m * (p1 - p0)
+        t, _, dj = _dahl_point(ga, t, gb, mu_D * max(pm, 0.0), G_D, n_D)
+        d += dj
+    return t, _end_slope(t, mu_D * max(p1, 0.0), g0, g1, G_D, n_D), d
+
+
+@numba.njit(cache=True)
+def prescribed_pressure_dahl_path(gamma, p, G_D, mu_D, n_D, m, tau_D, dissipated):
+    """Walk one point along sampled strain ``gamma`` and mean stress ``p`` (Pa) paths from
+    (gamma, tau_D) = (0, 0) at the mean stress p[0]; each pair of samples is one increment of
+    ``_prescribed_pressure_dahl_point`` in m substeps. Writes tau_D (Pa) and the accumulated
+    dissipation density (J/m^3)."""
+    g_prev = 0.0
+    p_prev = p[0]
+    t_prev = 0.0
+    acc = 0.0
+    for i in range(gamma.shape[0]):
+        t_prev, _, d = _prescribed_pressure_dahl_point(g_prev, t_prev, gamma[i], G_D, mu_D, p_prev, p[i], n_D, m)
+        acc += d
+        g_prev = gamma[i]
+        p_prev = p[i]
+        tau_D[i] = t_prev
+        dissipated[i] = acc
+
+
+@numba.njit(cache=True)
+def _harmonic_cycle(t0, ga, P0, dp, phase, theta, weight, G_E, G_NL, G_D, mu_D, n_D, m):
+    """One cycle gamma = ga sin(theta), p = P0 + dp sin(theta + phase), theta from -pi/2 over the
+    nodes ``theta`` (loading half, then the same nodes + pi), starting from tau_D = t0 at the lower
+    cusp. Returns (tau_D at the end, int tau_D sin theta d theta by the weights, D of the cycle,
+    max and min of the stress tau = tau_D + G_E gamma + G_NL gamma^3 at the nodes and cusps)."""
+    g_prev = -ga
+    p_prev = P0 + dp * math.sin(-0.5 * math.pi + phase)
+    t = t0
+    acc = 0.0
+    diss = 0.0
+    t_min = reduced_stress_nb(t0, -ga, G_E, G_NL)
+    t_max = t_min
+    n = theta.shape[0]
+    for half in range(2):
+        shift = half * math.pi
+        for k in range(n + 1):
+            th = (theta[k] + shift) if k < n else (0.5 * math.pi + shift)
+            g = ga * math.sin(th)
+            if k == n:   # the cusps exactly (sin is not exactly +-1 there)
+                g = ga if half == 0 else -ga
+            pk = P0 + dp * math.sin(th + phase)
+            t, _, d = _prescribed_pressure_dahl_point(g_prev, t, g, G_D, mu_D, p_prev, pk, n_D, m)
+            diss += d
+            if k < n:
+                acc += weight[k] * t * math.sin(th)
+            tau = reduced_stress_nb(t, g, G_E, G_NL)
+            t_max = max(t_max, tau)
+            t_min = min(t_min, tau)
+            g_prev = g
+            p_prev = pk
+    return t, acc, diss, t_max, t_min
+
+
+@numba.njit(cache=True)
+def harmonic_pressure_dahl(gamma_a, dp, phase, P0, G_E, G_NL, G_D, mu_D, n_D, m, theta, weight, rtol, max_iter,
+                           acc_out, diss_out, t_max_out, t_min_out, iters_out):
+    """Steady loops of Dahl points under gamma = gamma_a sin(theta), p = P0 + dp sin(theta + phase):
+    per point the periodic state is the fixed point tau_D0 = F(tau_D0) of the cycle map (secant
+    iterations; F is affine for n_D = 1, so two passes are exact), then the outputs of that cycle
+    (``_harmonic_cycle``). 1D arrays in, results written per point; iters_out[i] = passes used
+    (> max_iter: not converged)."""
+    for i in range(gamma_a.shape[0]):
+        ga = gamma_a[i]
+        scale = mu_D * (P0 + abs(dp[i]))
+        if ga * G_D < scale:
+            scale = ga * G_D
+        tol = rtol * max(scale, 1e-300)
+        xa = 0.0
+        fa, acc, diss, tmx, tmn = _harmonic_cycle(xa, ga, P0, dp[i], phase[i], theta, weight,
+                                                  G_E, G_NL, G_D, mu_D, n_D, m)
+        ra = fa - xa
+        xb = fa
+        it = 1
+        while abs(ra) > tol and it <= max_iter:
+            fb, acc, diss, tmx, tmn = _harmonic_cycle(xb, ga, P0, dp[i], phase[i], theta, weight,
+                                                      G_E, G_NL, G_D, mu_D, n_D, m)
+            it += 1
+            rb = fb - xb
+            if abs(rb) <= tol:
+                ra = rb
+                break
+            if rb == ra:
+                xn = fb
+            else:
+                xn = xb - rb * (xb - xa) / (rb - ra)
+            xa, ra = xb, rb
+            xb = xn
+        if abs(ra) > tol:
+            iters_out[i] = max_iter + 1
+        else:
+            iters_out[i] = it
+        acc_out[i] = acc
+        diss_out[i] = diss
+        t_max_out[i] = tmx
+        t_min_out[i] = tmn

@@ -21,10 +21,16 @@ core's bottom and top surfaces: the core's axial displacement is linear through 
 axial or bending stiffness (Mead–Markus). Face rotary inertia is off by default (Euler–Bernoulli
 faces, as in the textbook formulas); ``rotary_inertia=True`` adds it.
 
-Each energy is one scikit-fem ``BilinearForm`` below, written as the polarisation of its density
-(``face_strain_energy``, ``transverse_inertia``, ``axial_inertia``); the matrices are their ``asm``
-over the mesh. The core's shear energy is a sum over its material points, the Gauss points of the
-core (3 per element, where a nonlinear core law keeps its state):
+Each energy is one density below (``face_strain_energy``, ``transverse_inertia``,
+``axial_inertia``), the polarisation of its integrand in the fields and their x-derivatives
+(``slope``, ``curvature``). On ``Field`` arguments it expands into products c f^(k) g^(l) of one
+trial and one test derivative; each product is one scalar scikit-fem ``BilinearForm``
+(``product_form``) assembled with ``asm`` on the two fields' bases and placed at their dofs
+(``Beam1D.assemble``). On scikit-fem's ``DiscreteField``s the same densities are the forms of an
+``ElementComposite`` of the three fields, which scikit-fem would evaluate at all 10 x 10 pairs of
+its basis functions, zero blocks included (1.3-2.5x the build time). The core's shear energy is a
+sum over its material points, the Gauss points of the core (3 per element, where a nonlinear core
+law keeps its state):
 
     U_core = 1/2 sum_q w_core,q G_q gamma_q^2,    gamma_q = (B_core u)_q,    w_core,q = b h_c dx_q,
 
@@ -33,29 +39,30 @@ quadrature of ``1/2 int G b h_c gamma^2 dx`` (exact for gamma^2, degree 4) with 
 point, so ``K(G_q) = K_faces + B_core^T diag(w_core G_q) B_core``.
 
 Interpolation: cubic Hermite for ``w`` (``ElementLineHermite``), quadratic Lagrange for ``u_b``,
-``u_t`` (``ElementLineP2``), combined into one ``ElementComposite``. ``w'`` is then a continuous
-piecewise quadratic, so the rigid-core constraint ``u_t - u_b = -d w'`` is exactly representable
-and the element does not lock as ``G -> infinity``.
+``u_t`` (``ElementLineP2``). ``w'`` is then a continuous piecewise quadratic, so the rigid-core
+constraint ``u_t - u_b = -d w'`` is exactly representable and the element does not lock as
+``G -> infinity``.
 
-The global dofs are scikit-fem's numbering of that composite element (``basis.split_indices()``
-gives each field's); the matrices exposed are on the *free* dofs, what ``condense`` keeps after the
-support's dofs (``basis.get_dofs`` on the named ends ``left``, ``right``) are removed. Supports
-leave rigid-body motions when they do not fix them (simply supported: the axial translation of
-both faces; free-free: transverse translation, rotation and axial translation); these are kept in
-the dof set (the stiffness is singular in exactly those directions), listed in ``rigid_modes``,
-and the elastic modes are M-orthogonal to them. This keeps the matrices sparse and does not
-constrain the exact modes (for a simply supported sandwich the exact face displacements are
-``u ∝ cos(kx)``, nonzero at the ends).
+The global dofs are the three fields' in turn, ``[w | u_b | u_t]``, each numbered by scikit-fem's
+``Dofs`` of its element (``Beam1D.field_dofs``); the matrices exposed are on the *free* dofs, what
+``condense`` keeps after the support's dofs (``get_dofs`` of each field's basis on the named ends
+``left``, ``right``) are removed. Supports leave rigid-body motions when they do not fix them
+(simply supported: the axial translation of both faces; free-free: transverse translation,
+rotation and axial translation); these are kept in the dof set (the stiffness is singular in
+exactly those directions), listed in ``rigid_modes``, and the elastic modes are M-orthogonal to
+them. This keeps the matrices sparse and does not constrain the exact modes (for a simply
+supported sandwich the exact face displacements are ``u ∝ cos(kx)``, nonzero at the ends).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from numbers import Number
+from types import SimpleNamespace
 
 import numpy as np
 import scipy.sparse as sp
-from skfem import (Basis, BilinearForm, Element, ElementComposite, ElementLineHermite, ElementLineP0,
-                   ElementLineP2, asm, condense)
+from skfem import Basis, BilinearForm, Element, ElementLineHermite, ElementLineP2, asm, condense
 from skfem.element import DiscreteField
 from skfem.mesh import MeshLine1
 
@@ -70,8 +77,8 @@ CONSTRAINTS = {
 }
 SUPPORTS = tuple(CONSTRAINTS)
 
-# scikit-fem's names of the composite element's dofs (component k of the composite is "^k")
-_DOFNAMES = {"w": "u^1", "w'": "u_x^1", "u_b": "u^2", "u_t": "u^3"}
+# each constrained dof: its field, and scikit-fem's name of it in that field's element
+_DOFNAMES = {"w": ("w", "u"), "w'": ("w", "u_x"), "u_b": ("u_b", "u"), "u_t": ("u_t", "u")}
 
 # Gauss orders: the mass integrand (cubic x cubic) has degree 6; the core shear energy gamma^2
 # has degree 4 (3 Gauss points per element, the points the core law lives on).
@@ -79,14 +86,86 @@ _INTORDER_MASS = 6
 _INTORDER_CORE = 4
 
 
+class Field:
+    """A linear combination sum_k c_k d^k f_k/dx^k of the fields of an energy density, as a trial
+    (``role="u"``) or test (``"v"``) function: ``terms`` maps (field name, k) to c_k. Sums, scalar
+    multiples, ``slope`` and ``curvature`` stay Fields; a trial times a test Field is the
+    ``Product`` of their terms, the density's expansion.
+
+    Example: ``(Field.of("u_b", "u") - 0.5 * slope(Field.of("w", "u"))).terms``
+    -> {("u_b", 0): 1.0, ("w", 1): -0.5}
+    """
+
+    def __init__(self, role: str, terms: dict) -> None:
+        self.role, self.terms = role, terms
+
+    @classmethod
+    def of(cls, name: str, role: str) -> "Field":
+        return cls(role, {(name, 0): 1.0})
+
+    def derivative(self, order: int) -> "Field":
+        return Field(self.role, {(f, k + order): c for (f, k), c in self.terms.items()})
+
+    def __add__(self, other: "Field") -> "Field":
+        if other.role != self.role:
+            raise TypeError("a density adds fields of one role (trial or test)")
+        terms = dict(self.terms)
+        for key, c in other.terms.items():
+            terms[key] = terms.get(key, 0.0) + c
+        return Field(self.role, terms)
+
+    def __sub__(self, other: "Field") -> "Field":
+        return self + (-1.0) * other
+
+    def __mul__(self, other):
+        if isinstance(other, Number):
+            return Field(self.role, {key: other * c for key, c in self.terms.items()})
+        u, v = (self, other) if self.role == "u" else (other, self)
+        if (u.role, v.role) != ("u", "v"):
+            raise TypeError("a bilinear density multiplies one trial by one test field")
+        return Product({(a, b): ca * cb for a, ca in u.terms.items() for b, cb in v.terms.items()})
+
+    __rmul__ = __mul__
+
+
+class Product(dict):
+    """A bilinear density expanded: {((trial field, k), (test field, l)): c}, the integrand
+    sum c (d^k u_f/dx^k)(d^l v_g/dx^l); sums and scalar multiples stay Products."""
+
+    def __add__(self, other: "Product") -> "Product":
+        out = Product(self)
+        for key, c in other.items():
+            out[key] = out.get(key, 0.0) + c
+        return out
+
+    def __mul__(self, c: float) -> "Product":
+        return Product({key: c * value for key, value in self.items()})
+
+    __rmul__ = __mul__
+
+
 def slope(f):
-    """d f/dx of a 1D field at the quadrature points."""
-    return f.grad[0]
+    """d f/dx: of a ``Field`` of a density, or of a 1D ``DiscreteField`` at the quadrature points."""
+    return f.derivative(1) if isinstance(f, Field) else f.grad[0]
 
 
 def curvature(f):
-    """d^2 f/dx^2 of a 1D field (Hermite) at the quadrature points."""
-    return f.hess[0, 0]
+    """d^2 f/dx^2: of a ``Field`` of a density, or of a Hermite ``DiscreteField`` at the quadrature
+    points."""
+    return f.derivative(2) if isinstance(f, Field) else f.hess[0, 0]
+
+
+_DERIVATIVES = (lambda f: f, slope, curvature)
+
+
+def product_form(k: int, l: int) -> BilinearForm:
+    """The scalar form int (d^k u/dx^k)(d^l v/dx^l) dx, u trial, v test (k, l in 0..2)."""
+
+    @BilinearForm
+    def form(u, v, _):
+        return _DERIVATIVES[k](u) * _DERIVATIVES[l](v)
+
+    return form
 
 
 def shear_strain(w_slope, u_b, u_t, h_c: float, d: float):
@@ -104,7 +183,6 @@ def core_surfaces(w, u_b, u_t, p):
     return u_b - 0.5 * p.h_b * slope(w), u_t + 0.5 * p.h_t * slope(w)
 
 
-@BilinearForm
 def face_strain_energy(w, u_b, u_t, v_w, v_b, v_t, p):
     """Faces' bending and stretching, U = 1/2 int EI_0 w''^2 + EA_b u_b'^2 + EA_t u_t'^2 dx,
     EI_0 = E_b I_b + E_t I_t (N m^2), EA = E b h (N)."""
@@ -112,13 +190,11 @@ def face_strain_energy(w, u_b, u_t, v_w, v_b, v_t, p):
             + p.EA_b * slope(u_b) * slope(v_b) + p.EA_t * slope(u_t) * slope(v_t))
 
 
-@BilinearForm
 def transverse_inertia(w, u_b, u_t, v_w, v_b, v_t, p):
     """Translation of the section, T = 1/2 int m w_dot^2 dx, m = sum rho A (kg/m)."""
     return p.m * w * v_w
 
 
-@BilinearForm
 def axial_inertia(w, u_b, u_t, v_w, v_b, v_t, p):
     """The rest of the kinetic energy: faces' axial motion, the core's linear axial field and the
     faces' rotary inertia (``rhoI_0`` = rho_b I_b + rho_t I_t, or 0 when it is off),
@@ -250,26 +326,27 @@ class Beam1D:
 
         self.mesh = SortedMeshLine.on(np.linspace(0.0, self.length, self.n_elements + 1)).with_boundaries(
             {"left": lambda x: x[0] == 0.0, "right": lambda x: x[0] == self.length})
-        element = ElementComposite(ElementLineHermite(), ElementLineP2(), ElementLineP2())
+        # one element object per element kind and mesh: skfem caches a Hermite element's inverted
+        # dof matrices on it (for the mesh it first saw)
+        hermite, p2 = ElementLineHermite(), ElementLineP2()
         try:
-            self.basis = Basis(self.mesh, element, intorder=_INTORDER_MASS)
+            w_basis = Basis(self.mesh, hermite, intorder=_INTORDER_MASS)
         except np.linalg.LinAlgError:
             # skfem inverts each element's Hermite dof matrix (entries ~ h^3): singular for tiny h
             raise ValueError(f"n_elements = {self.n_elements} (model.elements): elements of "
                              f"{self.length / self.n_elements:.3g} m are too short for the cubic Hermite basis "
                              "in double precision; use fewer elements") from None
-        # the core's material points: the Gauss points of the 3-point rule (any element has them)
-        self.core_points = Basis(self.mesh, ElementLineP0(), intorder=_INTORDER_CORE)
-        self.n_total = self.basis.N
-        # per field: its global dofs, and bases numbering them as split_indices does (skfem's Dofs
-        # of the field's element alone), for probes of the field and of its slope; the quadrature
-        # of these is never used (one point)
-        self._field_dofs = dict(zip(FIELDS, self.basis.split_indices()))
-        hermite, p2 = element.elems[0], element.elems[1]
-        values = {e: Basis(self.mesh, e, intorder=1) for e in (hermite, p2)}
-        slopes = {e: Basis(self.mesh, SlopeOf(e), intorder=1) for e in (hermite, p2)}
-        self._field_basis = {"w": values[hermite], "u_b": values[p2], "u_t": values[p2]}
-        self._slope_basis = {"w": slopes[hermite], "u_b": slopes[p2], "u_t": slopes[p2]}
+        # per field its basis (u_b and u_t share one; all on one quadrature) and its global dofs
+        u_basis = w_basis.with_element(p2)
+        self.bases = {"w": w_basis, "u_b": u_basis, "u_t": u_basis}
+        offsets = np.cumsum([0] + [self.bases[f].N for f in FIELDS])
+        self.field_dofs = {f: np.arange(offsets[i], offsets[i + 1]) for i, f in enumerate(FIELDS)}
+        self.n_total = int(offsets[-1])
+        # the slope of w at the core's material points, the Gauss points of the 3-point rule (its
+        # basis's quadrature); the slope bases are for probes (their own quadrature is unused)
+        self._slope_bases = {hermite: Basis(self.mesh, SlopeOf(hermite), intorder=_INTORDER_CORE,
+                                            dofs=w_basis.dofs, disable_doflocs=True)}
+        self._products: dict = {}
 
         self._assemble_full()
         self._apply_support()
@@ -294,13 +371,42 @@ class Beam1D:
             "h_t": ht,
         }
 
+    def _product(self, f: str, k: int, g: str, l: int) -> sp.coo_matrix:
+        """asm of ``product_form(k, l)``, trial field f, test field g, on their bases (numbered
+        each by its own dofs); one assembly per pair of elements and derivatives (u_b and u_t share
+        theirs), the swapped pair its transpose."""
+        bf, bg = self.bases[f], self.bases[g]
+        key = (bf.elem, k, bg.elem, l)
+        if key not in self._products:
+            swapped = (bg.elem, l, bf.elem, k)
+            self._products[key] = (self._products[swapped].T if swapped in self._products
+                                   else asm(product_form(k, l), bf, bg).tocoo())
+        return self._products[key]
+
+    def assemble(self, density, **p) -> sp.csr_matrix:
+        """(n_total, n_total) matrix of the bilinear ``density(w, u_b, u_t, v_w, v_b, v_t, p)``:
+        its expansion on ``Field``s, sum c f^(k) g^(l), each product assembled by ``_product`` and
+        placed at the rows of g's dofs and the columns of f's; ``p`` the parameters it reads."""
+        expansion = density(*(Field.of(f, "u") for f in FIELDS), *(Field.of(f, "v") for f in FIELDS),
+                            SimpleNamespace(**p))
+        rows, cols, data = [], [], []
+        for ((f, k), (g, l)), c in expansion.items():
+            if c != 0.0:
+                P = self._product(f, k, g, l)
+                rows.append(self.field_dofs[g][P.row])
+                cols.append(self.field_dofs[f][P.col])
+                data.append(c * P.data)
+        return sp.csr_matrix((np.concatenate(data), (np.concatenate(rows), np.concatenate(cols))),
+                             shape=(self.n_total, self.n_total))
+
     def _assemble_full(self) -> None:
         p = self._form_parameters()
-        self.K_faces_full = asm(face_strain_energy, self.basis, **p)
-        self.M_transverse_full = asm(transverse_inertia, self.basis, **p)
-        self.M_full = self.M_transverse_full + asm(axial_inertia, self.basis, **p)
-        self.x_core = np.asarray(self.core_points.global_coordinates())[0].ravel()
-        self.w_core = self.core_points.dx.ravel() * self.width * self.h_core
+        self.K_faces_full = self.assemble(face_strain_energy, **p)
+        self.M_transverse_full = self.assemble(transverse_inertia, **p)
+        self.M_full = self.M_transverse_full + self.assemble(axial_inertia, **p)
+        core = self._slope_bases[self.bases["w"].elem]
+        self.x_core = np.asarray(core.global_coordinates())[0].ravel()
+        self.w_core = core.dx.ravel() * self.width * self.h_core
         self.B_core_full = self._shear_strain_operator(self.x_core)
 
     # the names tests/beam/test_frf.py reads (full matrices before supports)
@@ -309,10 +415,11 @@ class Beam1D:
     _B_full = property(lambda self: self.B_core_full)
 
     def _apply_support(self) -> None:
-        fixed = [self.basis.get_dofs(end).all([_DOFNAMES[name] for name in names])
-                 for end, names in CONSTRAINTS[self.support].items()]
+        fixed = [self.field_dofs[field][self.bases[field].get_dofs(end).all([name])]
+                 for end, names in CONSTRAINTS[self.support].items()
+                 for field, name in (_DOFNAMES[n] for n in names)]
         self.fixed_dofs = np.unique(np.concatenate(fixed)).astype(int) if fixed else np.zeros(0, dtype=int)
-        self.free_dofs = self.basis.complement_dofs(self.fixed_dofs).astype(int)
+        self.free_dofs = np.setdiff1d(np.arange(self.n_total), self.fixed_dofs)
         self.n = self.free_dofs.size
         K_faces, M = condense(self.K_faces_full, self.M_full, D=self.fixed_dofs, expand=False)
         self.K_faces, self.M = K_faces.tocsr(), M.tocsr()
@@ -329,14 +436,14 @@ class Beam1D:
         """Full dof vector interpolating callables w(x), its slope dw(x), u_b(x), u_t(x) (m)."""
         full = np.zeros(self.n_total)
         x_nodes = self.mesh.p[0]
+        nodal = self.field_dofs["w"][self.bases["w"].nodal_dofs]
         if w is not None:
-            full[self.basis.nodal_dofs[0]] = w(x_nodes)
+            full[nodal[0]] = w(x_nodes)
         if dw is not None:
-            full[self.basis.nodal_dofs[1]] = dw(x_nodes)
+            full[nodal[1]] = dw(x_nodes)
         for name, fun in (("u_b", u_b), ("u_t", u_t)):
             if fun is not None:
-                dofs = self._field_dofs[name]
-                full[dofs] = fun(self.basis.doflocs[0, dofs])
+                full[self.field_dofs[name]] = fun(self.bases[name].doflocs[0])
         return full
 
     def _rigid_modes(self) -> np.ndarray:
@@ -373,15 +480,27 @@ class Beam1D:
         full[self.free_dofs] = u
         return full
 
+    def _probes(self, field: str, x: np.ndarray, derivative: int) -> sp.coo_matrix:
+        """(len(x), N_field): ``field`` (or its slope) at points x on its own basis's dofs."""
+        elem = self.bases[field].elem
+        if derivative == 0:
+            return self.bases[field].probes(x.reshape(1, -1)).tocoo()
+        if elem not in self._slope_bases:
+            self._slope_bases[elem] = Basis(self.mesh, SlopeOf(elem), intorder=1, dofs=self.bases[field].dofs,
+                                            disable_doflocs=True)
+        return self._slope_bases[elem].probes(x.reshape(1, -1)).tocoo()
+
+    def _place(self, P: sp.coo_matrix, field: str) -> sp.csr_matrix:
+        """(rows, n_total): a field's operator ``P`` with its columns at the field's global dofs."""
+        return sp.csr_matrix((P.data, (P.row, self.field_dofs[field][P.col])), shape=(P.shape[0], self.n_total))
+
     def _probe(self, field: str, x: np.ndarray, derivative: int) -> sp.csr_matrix:
-        """(len(x), n_total): ``field`` (or its slope) at points x, from the field's own basis."""
-        basis = (self._field_basis if derivative == 0 else self._slope_basis)[field]
-        P = basis.probes(x.reshape(1, -1)).tocoo()
-        return sp.csr_matrix((P.data, (P.row, self._field_dofs[field][P.col])),
-                             shape=(x.size, self.n_total))
+        """(len(x), n_total): ``field`` (or its slope) at points x."""
+        return self._place(self._probes(field, x, derivative), field)
 
     def _shear_strain_operator(self, x: np.ndarray) -> sp.csr_matrix:
-        return shear_strain(self._probe("w", x, 1), self._probe("u_b", x, 0), self._probe("u_t", x, 0),
+        u = self._probes("u_b", x, 0)           # u_b and u_t share their basis: one probe
+        return shear_strain(self._probe("w", x, 1), self._place(u, "u_b"), self._place(u, "u_t"),
                             self.h_core, self.d).tocsr()
 
     def _points(self, x) -> np.ndarray:
@@ -443,7 +562,7 @@ class Beam1D:
         phi = np.asarray(phi)
         if self.support == "cantilever":
             return self.length, complex((self.deflection_operator([self.length]) @ phi)[0])
-        nodal = np.abs(self.expand(phi)[self.basis.nodal_dofs[0]])
+        nodal = np.abs(self.expand(phi)[self.field_dofs["w"][self.bases["w"].nodal_dofs[0]]])
         k = int(np.argmax(nodal))
         x_nodes = self.mesh.p[0]
         x = np.linspace(x_nodes[max(k - 1, 0)], x_nodes[min(k + 1, x_nodes.size - 1)], 65)

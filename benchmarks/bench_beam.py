@@ -5,6 +5,13 @@
     python benchmarks/bench_beam.py --convergence   # docs/figures/beam_convergence.png + orders
     python benchmarks/bench_beam.py --rao           # Rao (1978) geometry, all supports, converged
     python benchmarks/bench_beam.py --validation    # simply supported sandwich vs the exact solution
+    python benchmarks/bench_beam.py --build /work/wt/baseline /work/wt/base6   # build time vs other trees
+
+``--build TREE ...``: CPU time (``time.process_time``) of ``Beam1D(...)`` for the examples' beams and a
+fine mesh, this tree against each TREE (a checkout whose ``beamdamp.beam1d.Beam1D`` takes the same
+arguments), in subprocesses that alternate between the trees round by round; per process the median
+of a few builds after one warm-up, over rounds the median of those, printed as ratios to the first
+TREE.
 
 Timings are wall-clock medians of a few repetitions on the machine at hand, printed next to a
 dense-matrix baseline measured in the same run (scipy.linalg on the same matrices), as ratios, with
@@ -14,8 +21,11 @@ the load average (the machine may be shared).
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import statistics
+import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -73,6 +83,83 @@ def timing() -> None:
                                            beam.deflection_operator([0.3])), repeat=1)
         print(f"| {n} | {beam.n} | {t_asm:.3f} | {t_m:.3f} | {1e3 * t_f / 200:.2f} |")
     print(f"\nload average after: {os.getloadavg()}")
+
+
+# what a --build child runs under PYTHONPATH=<tree>: only Beam1D's constructor is imported
+_BUILD_CHILD = """
+import json, statistics, sys, time
+import beamdamp.beam1d
+from beamdamp.beam1d import Beam1D
+cases, repeat = json.loads(sys.argv[1]), int(sys.argv[2])
+out = []
+for kwargs in cases:
+    Beam1D(**kwargs)
+    times = []
+    for _ in range(repeat):
+        t = time.process_time()
+        Beam1D(**kwargs)
+        times.append(time.process_time() - t)
+    out.append(statistics.median(times))
+print(json.dumps({"file": beamdamp.beam1d.__file__, "times": out}))
+"""
+_BEAM_ARGS = ("length", "width", "h_bottom", "h_core", "h_top", "E_bottom", "E_top", "rho_bottom", "rho_core",
+              "rho_top", "support", "n_elements", "rotary_inertia")
+
+
+def build_cases(fine: tuple[int, ...] = (400, 1600)) -> dict[str, dict]:
+    """Beam1D arguments of each beam1d example scene (one per distinct beam) and of the sandwich of
+    ss_benchmark.toml as a cantilever on ``fine`` element counts."""
+    from beamdamp.scene import MODELS, load_scene
+
+    cases = {}
+    for path in sorted((ROOT / "examples").glob("*.toml")):
+        try:
+            scene = load_scene(path)
+        except ValueError:          # campaigns and material files are not scenes
+            continue
+        if scene.model["kind"] != "beam1d":
+            continue
+        beam = MODELS["beam1d"].build(scene)
+        kwargs = {k: getattr(beam, k) for k in _BEAM_ARGS}
+        if kwargs not in cases.values():
+            cases[path.stem] = kwargs
+    for n in fine:
+        cases[f"cantilever, {n} el"] = dict(support="cantilever", n_elements=n, rotary_inertia=False, **SANDWICH)
+    return cases
+
+
+def build_time(trees: list[str], rounds: int = 7, repeat: int = 5) -> None:
+    """Median CPU time of building each case's Beam1D in this tree and in ``trees`` (alternating
+    subprocesses), as a table of times and ratios to ``trees[0]``."""
+    cases = build_cases()
+    names, args = list(cases), json.dumps(list(cases.values()))
+    labels = ["this tree"] + [str(t) for t in trees]
+    paths = [str(ROOT)] + [str(Path(t).resolve()) for t in trees]
+    print(f"load average before: {os.getloadavg()}")
+    times = {label: [] for label in labels}
+    for r in range(rounds):
+        order = list(range(len(labels)))
+        order = order[r % len(order):] + order[:r % len(order)]      # who goes first rotates
+        for i in order:
+            # run in the tree: "-c" puts the working directory before PYTHONPATH on sys.path
+            env = {**os.environ, "PYTHONPATH": paths[i]}
+            out = json.loads(subprocess.run([sys.executable, "-c", _BUILD_CHILD, args, str(repeat)], env=env,
+                                            cwd=paths[i], capture_output=True, text=True, check=True).stdout)
+            if not out["file"].startswith(paths[i] + os.sep):
+                raise RuntimeError(f"{labels[i]}: imported {out['file']}")
+            times[labels[i]].append(out["times"])
+    print(f"load average after: {os.getloadavg()}  ({rounds} rounds x {repeat} builds per tree and case, "
+          "CPU time, median)")
+    med = {label: np.median(np.array(t), axis=0) for label, t in times.items()}
+    ref = labels[1] if len(labels) > 1 else labels[0]
+    head = " | ".join(f"{label} (ms)" for label in labels)
+    ratios = " | ".join(f"{label} / {ref}" for label in labels if label != ref)
+    print(f"\n| beam | elements | {head} | {ratios} |")
+    print("|---|---" + "|---" * (2 * len(labels) - 1) + "|")
+    for j, name in enumerate(names):
+        cells = " | ".join(f"{1e3 * med[label][j]:.1f}" for label in labels)
+        rcells = " | ".join(f"{med[label][j] / med[ref][j]:.2f}" for label in labels if label != ref)
+        print(f"| {name} | {cases[name]['n_elements']} | {cells} | {rcells} |")
 
 
 def convergence() -> None:
@@ -169,7 +256,12 @@ if __name__ == "__main__":
     parser.add_argument("--convergence", action="store_true")
     parser.add_argument("--rao", action="store_true")
     parser.add_argument("--validation", action="store_true")
+    parser.add_argument("--build", nargs="+", metavar="TREE", help="build time against these checkouts")
+    parser.add_argument("--rounds", type=int, default=7, help="--build: alternating rounds")
     args = parser.parse_args()
+    if args.build:
+        build_time(args.build, rounds=args.rounds)
+        sys.exit()
     if not (args.timing or args.convergence or args.rao or args.validation):
         args.timing = args.convergence = args.rao = args.validation = True
     if args.timing:

@@ -70,7 +70,8 @@ def register_law_model(name: str, law: str, doc: str) -> None:
         for key, text in cls.PARAMETERS.items():
             f = fields[key]
             default = f.default if f.default is not dataclasses.MISSING else REQUIRED
-            out[key] = Key(str(f.type), default, doc=text)
+            # "float | None": an optional number whose None the law itself resolves
+            out[key] = Key(str(f.type).removesuffix(" | None"), default, doc=text)
         return out | {"density": Key("float", check=nonnegative, doc="bulk density phi rho_p, kg/m^3")}
 
     def build(params: dict, path: str, base_dir=None) -> Material:

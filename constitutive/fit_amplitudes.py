@@ -14,15 +14,26 @@ pressure two candidate laws are fitted to all amplitudes at once:
 - ``masing``: the Masing law with the modified-hyperbolic backbone (``constitutive.masing.MasingLaw``:
   G_sec/G_max = 1/(1 + (gamma_m/gamma_r)^a), Masing damping from the backbone, Darendeli 2001),
   fitted to the modulus-reduction and damping curves: least squares of
-  ln(G_sec,model/G_sec,k) and ln(eta_model/eta_k) over the loops k, with the law's own exact
-  steady-loop closed forms.
+  ln(G_sec,model/G_sec,k) and ln(eta_model/eta_k) over the amplitudes k (seed means; a seed's
+  own fit: over its loops), with the law's own exact steady-loop closed forms;
+- ``masing-split``: the same fit for the Masing law on the generalised hyperbola (b = 1:
+  G_sec/G_max = (1 + x^a)^(-1/a)) with the parallel elastic branch G_E(A) = G_E/(1 + A/gamma_E)
+  (A the largest |gamma| so far): five parameters (G_max, gamma_r, a, G_E, gamma_E). No Masing
+  law can hold both curves when tau_m flattens while eta stays well below 4/pi (at amplitude
+  gamma_m a Masing loop dissipates 8 int_0^gamma_m tau_m - 4 gamma_m tau_m(gamma_m), fixed by
+  the modulus reduction alone); the branch adds stress without dissipation, the more at small
+  amplitudes, which the paper's amplitude-dependent split Psi(xi) expresses.
 
 Misfit of a law at amplitude gamma_m: the relative errors of G_secant = tau_m/gamma_m and of the
 paper's eta = E_diss/(pi tau_m gamma_m) of its steady loop against the seed means of the data.
-Model rule (``model="auto"``): the Dahl law when its largest misfit over all amplitudes and
-pressures is <= ``MISFIT_LIMIT`` (10 %); otherwise the candidate with the smaller largest misfit,
-with a warning saying so (and a second one when neither holds 10 %). ``"dahl"`` or ``"masing"``
-forces one.
+Model rule (``model="auto"``): of the candidates whose largest misfit over all amplitudes and
+pressures is <= ``MISFIT_LIMIT`` (10 %), the one with the fewest parameters (dahl, masing,
+masing-split in this order); when none holds it, the one with the smallest largest misfit, with
+a warning. A warning also says when the Dahl law cannot hold 10 %. ``"dahl"``, ``"masing"`` or
+``"masing-split"`` forces one, as do the two Masing variants it was tested against:
+``"masing-gh"`` (b = 1, no branch) and ``"masing-elastic"`` (MKZ plus a linear G_E; still a
+Masing law). Material files store every Masing variant as model "masing" (with b, G_E, gamma_E
+when set).
 
 Uncertainty: each seed's loops are fitted alone (same procedure, started at the pooled optimum);
 the std over seeds of each parameter is its seed scatter (0 with one seed, with a warning).
@@ -58,13 +69,22 @@ from constitutive.loopdata import LoopData, read_loop
 from constitutive.loops import loop_metrics
 from constitutive.masing import MasingLaw
 
-__all__ = ["AmplitudeLoop", "CampaignFit", "PressureFit", "fit_campaign", "steady_metrics",
+__all__ = ["AmplitudeLoop", "CampaignFit", "PressureFit", "fit_campaign", "steady_metrics", "misfit_text",
            "MISFIT_LIMIT", "CAMPAIGN_MODELS"]
 
 MISFIT_LIMIT = 0.10
-CAMPAIGN_MODELS = ("auto", "dahl", "masing")
-_PARAMS = {"dahl": ("mu_D", "G_D", "G_E"), "masing": ("G_max", "gamma_r", "a")}
-_A_BOUNDS = (0.05, 1.0)
+#: masing-gh (b = 1, no branch) and masing-elastic (MKZ + a linear G_E) are the two Masing
+#: variants the split law was tested against (docs/material-from-grains.md); forced only
+CAMPAIGN_MODELS = ("auto", "dahl", "masing", "masing-split", "masing-gh", "masing-elastic")
+_CANDIDATES = ("dahl", "masing", "masing-split")     # fewest parameters first (the model rule's order)
+_PARAMS = {"dahl": ("mu_D", "G_D", "G_E"), "masing": ("G_max", "gamma_r", "a"),
+           "masing-split": ("G_max", "gamma_r", "a", "G_E", "gamma_E"),
+           "masing-gh": ("G_max", "gamma_r", "a"), "masing-elastic": ("G_max", "gamma_r", "a", "G_E")}
+#: bounds of the curvature a: MKZ (b = a) needs a <= 1; the generalised hyperbola (b = 1) any a > 0
+_A_BOUNDS = {"masing": (0.05, 1.0), "masing-split": (0.05, 10.0), "masing-gh": (0.05, 10.0),
+             "masing-elastic": (0.05, 1.0)}
+#: the material file's [law] model of a candidate (all Masing variants are MasingLaw)
+_FILE_MODEL = {"masing-split": "masing", "masing-gh": "masing", "masing-elastic": "masing"}
 
 
 # ----------------------------------------------------------------------------------------------
@@ -263,38 +283,61 @@ def _dahl_joint(problems, starts: list[dict]):
     return params, float(np.sqrt(np.mean(c**2))), c
 
 
-def _masing_residual(params, gammas, G_data, eta_data):
-    law = MasingLaw(**params)
-    G, eta = steady_metrics(law, gammas)
+def _masing_residual(model, params, gammas, G_data, eta_data):
+    G, eta = steady_metrics(_law(model, params, 0.0), gammas)
     return np.concatenate([np.log(G / G_data), np.log(eta / eta_data)])
 
 
-def _masing_fit(gammas, G_data, eta_data, start: dict | None = None):
-    """Least squares of ln(G_sec) and ln(eta) misfits for (G_max, gamma_r, a); returns params."""
-    if start is None:
-        G0 = 1.05 * float(np.max(G_data))
-        ratio = G_data / G0
-        est = gammas * ratio / np.clip(1.0 - ratio, 1e-6, None)
-        start = {"G_max": G0, "gamma_r": float(np.median(est)), "a": 0.9}
-    z0 = np.log([start["G_max"], start["gamma_r"], min(max(start["a"], _A_BOUNDS[0] * 1.01), 0.999)])
-    lo = np.array([z0[0] - math.log(1e3), math.log(1e-8), math.log(_A_BOUNDS[0])])
-    hi = np.array([z0[0] + math.log(1e3), math.log(10.0), math.log(_A_BOUNDS[1])])
-    z0 = np.clip(z0, lo + 1e-9, hi - 1e-9)
+def _masing_starts(model, gammas, G_data):
+    """Starting points of the curve fits: the hyperbola through the modulus reduction, and for
+    masing-split a grid over the curvature a and the elastic branch's strain gamma_E."""
+    G0 = 1.05 * float(np.max(G_data))
+    ratio = G_data / G0
+    gamma_r = float(np.median(gammas * ratio / np.clip(1.0 - ratio, 1e-6, None)))
+    if model == "masing":
+        return [{"G_max": G0, "gamma_r": gamma_r, "a": 0.9}]
+    if model == "masing-gh":
+        return [{"G_max": G0, "gamma_r": gamma_r, "a": a} for a in (0.9, 2.0)]
+    if model == "masing-elastic":
+        return [{"G_max": (1.0 - f) * G0, "gamma_r": gamma_r, "a": 0.9, "G_E": f * G0} for f in (0.01, 0.1)]
+    g_lo, g_hi = float(np.min(gammas)), float(np.max(gammas))
+    return [{"G_max": 0.6 * G0, "gamma_r": gr, "a": a, "G_E": 0.4 * G0, "gamma_E": gE}
+            for gr in (gamma_r, 3.0 * gamma_r) for a in (0.9, 2.0)
+            for gE in (math.sqrt(g_lo * g_hi) / 10.0, math.sqrt(g_lo * g_hi))]
 
-    def residual(z):
-        return _masing_residual({"G_max": math.exp(z[0]), "gamma_r": math.exp(z[1]), "a": math.exp(z[2])},
-                                gammas, G_data, eta_data)
 
-    sol = least_squares(residual, z0, bounds=(lo, hi), method="trf", x_scale="jac",
-                        ftol=1e-12, xtol=1e-12, gtol=1e-12, max_nfev=400)
-    if not np.all(np.isfinite(sol.fun)):
-        raise _fit.FitError(f"the Masing fit did not converge ({sol.message})")
-    return {"G_max": float(math.exp(sol.x[0])), "gamma_r": float(math.exp(sol.x[1])), "a": float(math.exp(sol.x[2]))}
+def _masing_fit(model, gammas, G_data, eta_data, start: dict | None = None):
+    """Least squares of ln(G_sec) and ln(eta) misfits over the parameters of ``model`` (all in
+    log), from ``start`` or the best of ``_masing_starts``; returns params."""
+    names = _PARAMS[model]
+    starts = [start] if start is not None else _masing_starts(model, gammas, G_data)
+    a_lo, a_hi = _A_BOUNDS[model]
+    best = None
+    for s in starts:
+        z0 = np.log([s[n] if n != "a" else min(max(s[n], a_lo * 1.01), a_hi * 0.999) for n in names])
+        lo = np.array([{"G_max": z0[0] - math.log(1e3), "gamma_r": math.log(1e-8), "a": math.log(a_lo),
+                        "G_E": z0[0] - math.log(1e4), "gamma_E": math.log(1e-8)}[n] for n in names])
+        hi = np.array([{"G_max": z0[0] + math.log(1e3), "gamma_r": math.log(10.0), "a": math.log(a_hi),
+                        "G_E": z0[0] + math.log(1e3), "gamma_E": math.log(10.0)}[n] for n in names])
+        z0 = np.clip(z0, lo + 1e-9, hi - 1e-9)
+
+        def residual(z):
+            return _masing_residual(model, dict(zip(names, np.exp(z))), gammas, G_data, eta_data)
+
+        sol = least_squares(residual, z0, bounds=(lo, hi), method="trf", x_scale="jac",
+                            ftol=1e-12, xtol=1e-12, gtol=1e-12, max_nfev=400)
+        if np.all(np.isfinite(sol.fun)) and (best is None or sol.cost < best.cost):
+            best = sol
+    if best is None:
+        raise _fit.FitError(f"the {model} fit did not converge")
+    return {n: float(v) for n, v in zip(names, np.exp(best.x))}
 
 
 def _law(model: str, params: dict, P: float):
     if model == "dahl":
         return DahlLaw(G_E=params["G_E"], G_D=params["G_D"], mu_D=params["mu_D"], P=P)
+    if model in ("masing-split", "masing-gh"):
+        return MasingLaw(**params, b=1.0)
     return MasingLaw(**params)
 
 
@@ -394,10 +437,13 @@ def _fit_pressure(loops: list[AmplitudeLoop], models: tuple[str, ...]) -> Pressu
         params, c_joint, _ = _dahl_joint(problems, starts)
         out.params["dahl"], out.rmse["dahl"] = params, c_joint
         out.per_seed["dahl"] = [_dahl_joint([problems[i] for i in idx], [params])[0] for idx in by_seed.values()]
-    if "masing" in models:
-        params = _masing_fit(gam, G, eta)
-        out.params["masing"] = params
-        out.per_seed["masing"] = [_masing_fit(gam[idx], G[idx], eta[idx], params) for idx in by_seed.values()]
+    for model in models:
+        if model == "dahl":
+            continue
+        # the pooled fit is to the seed means per amplitude, the values its misfits are measured against
+        params = _masing_fit(model, *(np.array([r[k] for r in rows]) for k in ("gamma_m", "G_sec", "eta")))
+        out.params[model] = params
+        out.per_seed[model] = [_masing_fit(model, gam[idx], G[idx], eta[idx], params) for idx in by_seed.values()]
     for model in models:
         law = _law(model, out.params[model], P)
         out.laws[model] = law
@@ -463,7 +509,7 @@ class CampaignFit:
         from constitutive.material import law_table
 
         ref = self.pressures[0].laws[self.model]
-        return law_table(ref, self.model)
+        return law_table(ref, _FILE_MODEL.get(self.model, self.model))
 
     def law_at(self, P):
         """The fitted law at the confining pressure P (Pa): the power laws evaluated at P.
@@ -523,7 +569,9 @@ class CampaignFit:
             "pressures": [{"P": pf.P, "pressure": pf.pressure, "seeds": len(pf.seeds),
                            "amplitudes": [r["gamma_m"] for r in pf.amplitudes],
                            "max_misfit": pf.max_misfit, "rmse": pf.rmse,
-                           "params": pf.params[self.model]} for pf in self.pressures],
+                           "params": pf.params[self.model],
+                           # the chosen law's per amplitude (relative, and in seed std with several seeds)
+                           "misfits": pf.misfits[self.model]} for pf in self.pressures],
         }
         pd = self._pressure_dependence() if len(self.pressures) > 1 else None
         from datetime import datetime, timezone
@@ -531,7 +579,8 @@ class CampaignFit:
         provenance = {"date": datetime.now(timezone.utc).isoformat(timespec="seconds"),
                       "n_runs": len(self._loops), "runs": [loop.source for loop in self._loops if loop.source],
                       **(provenance or {})}
-        return write_material(path, law, provenance=provenance, model=self.model, overwrite=overwrite,
+        return write_material(path, law, provenance=provenance, model=_FILE_MODEL.get(self.model, self.model),
+                              overwrite=overwrite,
                               density=density, validity=self.validity, uncertainty=self.uncertainty(),
                               pressure_dependence=pd, calibration=calibration)
 
@@ -541,6 +590,24 @@ class CampaignFit:
         from constitutive.plots_amplitudes import plot_campaign
 
         return plot_campaign(self, outdir)
+
+
+def misfit_text(fit: CampaignFit) -> str:
+    """The per-amplitude misfits of every candidate as a text table (relative error of G_sec and
+    eta against the seed means, and in seed standard deviations when there are several seeds).
+    Example: ``print(misfit_text(fit_campaign(loops)))``
+    """
+    lines = []
+    for pf in fit.pressures:
+        lines.append(f"misfits at P = {pf.P:.5g} Pa (model - data) / data, [in seed std]; chosen: {fit.model}")
+        lines.append(f"  {'candidate':<13} {'gamma_m':>8} {'G_sec':>16} {'eta':>16}")
+        for model in fit.candidates:
+            for m in pf.misfits[model]:
+                cells = [f"{m[k]:+8.1%}" + (f" [{m[k + '_in_std']:4.1f}]" if m[k + "_in_std"] is not None else "")
+                         for k in ("G_sec", "eta")]
+                lines.append(f"  {model:<13} {m['gamma_m']:8.2g} {cells[0]:>16} {cells[1]:>16}")
+            lines.append(f"  {model:<13} largest {pf.max_misfit[model]:.1%}")
+    return "\n".join(lines)
 
 
 def _json_safe(value):
@@ -568,23 +635,25 @@ def fit_campaign(loops: list[AmplitudeLoop], model: str = "auto") -> CampaignFit
         raise ValueError("loops: no loop given")
     if not all(isinstance(loop, AmplitudeLoop) for loop in loops):
         raise ValueError("loops: must be AmplitudeLoop objects")
-    candidates = ("dahl", "masing") if model == "auto" else (model,)
+    candidates = _CANDIDATES if model == "auto" else (model,)
     pressures = [_fit_pressure([loops[i] for i in members], candidates)
                  for _, members in _group([loop.pressure for loop in loops])]
     pressures.sort(key=lambda pf: pf.P)
     warnings = [w for pf in pressures for w in pf.warnings]
     worst = {m: max(pf.max_misfit[m] for pf in pressures) for m in candidates}
+    listed = ", ".join(f"{m} {worst[m]:.1%}" for m in candidates)
+    holding = [m for m in candidates if worst[m] <= MISFIT_LIMIT]
     if model != "auto":
         chosen = model
         reason = f"forced (model = {model!r}); largest misfit {worst[model]:.1%}"
-    elif worst["dahl"] <= MISFIT_LIMIT:
-        chosen = "dahl"
-        reason = (f"auto: the Dahl law holds G_sec and eta within {worst['dahl']:.1%} <= {MISFIT_LIMIT:.0%} "
-                  f"over the amplitudes (masing: {worst['masing']:.1%})")
+    elif holding:
+        chosen = holding[0]   # the candidate with the fewest parameters that holds the limit
+        reason = (f"auto: {chosen} holds G_sec and eta within {worst[chosen]:.1%} <= {MISFIT_LIMIT:.0%} over the "
+                  f"amplitudes, with the fewest parameters of those that do (largest misfits: {listed})")
     else:
         chosen = min(candidates, key=lambda m: worst[m])
-        reason = (f"auto: the largest misfit of G_sec or eta is {worst['dahl']:.1%} for dahl and "
-                  f"{worst['masing']:.1%} for masing; {chosen} has the smaller")
+        reason = f"auto: no candidate holds {MISFIT_LIMIT:.0%} (largest misfits: {listed}); {chosen} has the smallest"
+    if model == "auto" and worst["dahl"] > MISFIT_LIMIT:
         warnings.append(f"the Dahl law cannot hold both eta and G_secant within {MISFIT_LIMIT:.0%} over the "
                         f"amplitude range (largest misfit {worst['dahl']:.1%}); using the {chosen} law "
                         f"(largest misfit {worst[chosen]:.1%})")
@@ -606,13 +675,14 @@ def fit_campaign(loops: list[AmplitudeLoop], model: str = "auto") -> CampaignFit
             if len(pressures) > 1:
                 warnings.append(f"{name} is 0 at some pressure: held at its mean {a:.4g} (no power law)")
         power_laws[name] = {"a": a, "b": b, "b_stderr": b_se}
-    if chosen == "masing" and len(pressures) > 1:
+    if chosen in _A_BOUNDS and len(pressures) > 1:
         ends = power_laws["a"]["a"] * (np.array([Ps.min(), Ps.max()]) / P_ref) ** power_laws["a"]["b"]
-        if np.any(ends > _A_BOUNDS[1]):
-            # the curvature a is bounded by 1 (concave backbone): a power law crossing it is replaced
-            values = np.array([pf.params["masing"]["a"] for pf in pressures])
+        a_max = _A_BOUNDS[chosen][1]
+        if np.any(ends > a_max):
+            # the curvature a is bounded (concave backbone): a power law crossing it is replaced
+            values = np.array([pf.params[chosen]["a"] for pf in pressures])
             power_laws["a"] = {"a": float(np.exp(np.mean(np.log(values)))), "b": 0.0, "b_stderr": float("nan")}
-            warnings.append(f"the power law of a exceeds its bound 1 inside the pressure range: a is held at "
+            warnings.append(f"the power law of a exceeds its bound {a_max:g} inside the pressure range: a is held at "
                             f"the geometric mean {power_laws['a']['a']:.4g} of its fitted values")
     if len(pressures) > 1:
         pred = {name: power_laws[name]["a"] * (Ps / P_ref) ** power_laws[name]["b"] for name in power_laws}

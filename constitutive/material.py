@@ -26,7 +26,8 @@ without them read as before)::
 
     density = 4710.0        # top level: bulk density phi rho_p (kg/m^3)
     [law]                   # also model = "masing" (constitutive.masing.MasingLaw: G_max, gamma_r, a,
-                            #  nodes_per_decade, node_min, node_max)
+                            #  nodes_per_decade, node_min, node_max; optional b, G_E, gamma_E,
+                            #  written only when set: a file without them is the MKZ law)
     [validity]              # gamma_min, gamma_max (strain amplitudes), pressure_min, pressure_max (Pa)
     [uncertainty]           # seed scatter per parameter (free table)
     [pressure_dependence]   # P_ref (Pa); [pressure_dependence.parameters.NAME] a, b:
@@ -64,6 +65,8 @@ _MODELS = {
     "dahl-pressure": ("PressureDahlLaw", _PRESSURE_KEYS),
     "masing": ("MasingLaw", _MASING_KEYS),
 }
+#: optional [law] keys per model with the value a file without them means (written only when set)
+_OPTIONAL = {"masing": {"b": None, "G_E": 0.0, "gamma_E": math.inf}}
 _BOOL_KEYS = ("nonlinear_elasticity",)
 _INT_KEYS = ("max_substeps", "nodes_per_decade")
 _VALIDITY_KEYS = ("gamma_min", "gamma_max", "pressure_min", "pressure_max")
@@ -102,7 +105,9 @@ def law_table(law, model: str | None = None) -> dict:
     cls, names = _MODELS[model]
     if type(law).__name__ != cls:
         raise ValueError(f"model: {model!r} is stored from a {cls}, got a {type(law).__name__}")
-    return {"model": model, **{name: _typed(name, getattr(law, name)) for name in names}}
+    optional = {name: _typed(name, getattr(law, name)) for name, default in _OPTIONAL.get(model, {}).items()
+                if getattr(law, name) != default}
+    return {"model": model, **{name: _typed(name, getattr(law, name)) for name in names}, **optional}
 
 
 def _typed(name, value):
@@ -237,12 +242,15 @@ def law_from_table(table: dict, where: str = "law"):
     if model not in _MODELS:
         raise ValueError(f"{where}.model: must be one of {', '.join(_MODELS)}, got {model!r}")
     cls_name, names = _MODELS[model]
-    unknown = sorted(set(table) - set(names) - {"model"})
+    optional = tuple(n for n in _OPTIONAL.get(model, {}) if n in table)
+    unknown = sorted(set(table) - set(names) - set(_OPTIONAL.get(model, {})) - {"model"})
     if unknown:
-        raise ValueError(f"{where}: unknown key(s) {', '.join(unknown)} for model {model!r} (allowed: {', '.join(names)})")
+        allowed = ", ".join(names + tuple(_OPTIONAL.get(model, {})))
+        raise ValueError(f"{where}: unknown key(s) {', '.join(unknown)} for model {model!r} (allowed: {allowed})")
     missing = [n for n in names if n not in table]
     if missing:
         raise ValueError(f"{where}: missing key(s) {', '.join(missing)} for model {model!r}")
+    names = names + optional
     for name in names:
         value = table[name]
         if name in _BOOL_KEYS:

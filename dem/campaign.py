@@ -690,19 +690,20 @@ def summary_text(campaign: dict) -> str:
     return "\n".join(lines)
 
 
-def fit_material(campaign: dict, outdir, overwrite: bool = False) -> dict:
-    """Fit the reduced law across amplitudes (constitutive.fit_amplitudes.fit_campaign) to the
-    finished cases and write OUTDIR/material.toml and OUTDIR/plots/.
+def fit_material(campaign: dict, outdir, overwrite: bool = False, model: str = "auto") -> dict:
+    """Fit the reduced law across amplitudes (constitutive.fit_amplitudes.fit_campaign, ``model``
+    "auto" or a candidate it names) to the finished cases and write OUTDIR/material.toml and OUTDIR/plots/.
 
-    Returns {"material", "plots", "model"}, {"skipped": reason} (no fit module, no finished case)
-    or {"failed": reason} (the fit refused the data or did not converge). The loops are keyed by
+    Returns {"material", "plots", "model", "reason", "warnings", "misfits" (text: the table of
+    ``constitutive.fit_amplitudes.misfit_text``), "excluded"}, {"skipped": reason} (no fit module,
+    no finished case) or {"failed": reason} (the fit refused the data or did not converge). The loops are keyed by
     the target pressure; in a phi campaign by the mean prepared pressure of each phi (the seeds of
     one phi share a key). material.toml ``density`` = rho_grains x the packings' mean phi (kg/m^3).
     An existing material.toml is replaced only with ``overwrite`` (a resumed campaign).
     """
     try:
         from constitutive.fit import FitError
-        from constitutive.fit_amplitudes import AmplitudeLoop, fit_campaign
+        from constitutive.fit_amplitudes import AmplitudeLoop, fit_campaign, misfit_text
     except ImportError as error:  # INTEGRATION POINT: the fit module is developed separately
         return {"skipped": f"constitutive.fit_amplitudes not available ({error})"}
     outdir = Path(outdir)
@@ -729,7 +730,7 @@ def fit_material(campaign: dict, outdir, overwrite: bool = False) -> dict:
         return {"failed": "every finished case drifted off its pressure during the shear: " + "; ".join(excluded),
                 "excluded": excluded}
     try:
-        fit = fit_campaign(loops)
+        fit = fit_campaign(loops, model=model)
     except (ValueError, FitError) as error:  # e.g. too few amplitudes: the campaign stands, the fit is reported
         return {"failed": f"{type(error).__name__}: {error}"}
     spec = campaign["spec"]
@@ -741,4 +742,5 @@ def fit_material(campaign: dict, outdir, overwrite: bool = False) -> dict:
     material = fit.write_material(outdir / "material.toml", density=spec["grains"]["rho"] * phi,
                                   provenance=provenance, overwrite=overwrite)
     fit.plot(outdir / "plots")
-    return {"material": str(material), "plots": str(outdir / "plots"), "model": fit.model, "excluded": excluded}
+    return {"material": str(material), "plots": str(outdir / "plots"), "model": fit.model, "reason": fit.reason,
+            "warnings": list(fit.warnings), "misfits": misfit_text(fit), "excluded": excluded}

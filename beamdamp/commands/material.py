@@ -113,6 +113,58 @@ def register(subparsers) -> None:
                         help="continue the campaign in OUTDIR: skip finished cases, resume interrupted ones")
     grains.add_argument("--quiet", action="store_true", help="no progress bar and no per-case lines")
     grains.set_defaults(func=from_grains_handler)
+    refit = sub.add_parser(
+        "fit",
+        help="refit material.toml (+ plots) from a campaign folder, without rerunning the DEM",
+        description="Fit the law across amplitudes again to the finished cases of a campaign folder written by\n"
+        "`beamdamp material from-grains` (its campaign.json and runs/), and write OUTDIR/material.toml and\n"
+        "OUTDIR/plots/. The candidates (dahl, masing, masing-split) and their per-amplitude misfits are printed;\n"
+        "auto takes the candidate with the fewest parameters that holds eta and G_secant within 10 %,\n"
+        "else the one with the smallest largest misfit (docs/material-from-grains.md).",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    refit.add_argument("outdir", metavar="OUTDIR", help="campaign folder (holds campaign.json)")
+    refit.add_argument("--model", default="auto", metavar="MODEL",
+                       help="auto (default), or force one candidate: dahl, masing, masing-split")
+    refit.add_argument("--force", action="store_true", help="replace an existing OUTDIR/material.toml")
+    refit.set_defaults(func=fit_handler)
+
+
+def _print_fit(fit: dict) -> int:
+    """Print a fit_material result; returns the exit code (0, or 1 when the fit failed)."""
+    for line in fit.get("excluded", []):
+        print(f"warning: left out of the fit (its loop belongs to another pressure): {line}", file=sys.stderr)
+    if "skipped" in fit:
+        print(f"material fit skipped: {fit['skipped']}")
+        return 0
+    if "failed" in fit:
+        print(f"material fit failed: {fit['failed']}", file=sys.stderr)
+        return 1
+    print(fit["misfits"])
+    print(f"model: {fit['reason']}")
+    for line in fit["warnings"]:
+        print(f"warning: {line}", file=sys.stderr)
+    print(f"material ({fit['model']} law): {fit['material']}, plots: {fit['plots']}/")
+    return 0
+
+
+def fit_handler(args) -> int:
+    import json
+    from pathlib import Path
+
+    from dem.campaign import fit_material
+
+    path = Path(args.outdir) / "campaign.json"
+    if not path.is_file():
+        print(f"beamdamp material fit: error: OUTDIR: {args.outdir} is not a campaign folder (no campaign.json)",
+              file=sys.stderr)
+        return 2
+    if (Path(args.outdir) / "material.toml").exists() and not args.force:
+        print(f"beamdamp material fit: error: {Path(args.outdir) / 'material.toml'} exists (use --force to replace it)",
+              file=sys.stderr)
+        return 2
+    fit = fit_material(json.loads(path.read_text()), args.outdir, overwrite=True, model=args.model)
+    return _print_fit(fit)
 
 
 def from_grains_handler(args) -> int:
@@ -133,16 +185,7 @@ def from_grains_handler(args) -> int:
     fit = fit_material(campaign, args.output, overwrite=args.resume)
     print(summary_text(campaign))
     print(f"runs: {args.output}/runs/, campaign: {args.output}/campaign.json")
-    code = 0
-    for line in fit.get("excluded", []):
-        print(f"warning: left out of the fit (its loop belongs to another pressure): {line}", file=sys.stderr)
-    if "skipped" in fit:
-        print(f"material fit skipped: {fit['skipped']}")
-    elif "failed" in fit:
-        print(f"material fit failed: {fit['failed']}", file=sys.stderr)
-        code = 1
-    else:
-        print(f"material ({fit['model']} law): {fit['material']}, plots: {fit['plots']}/")
+    code = _print_fit(fit)
     failed = sum(c.get("status") != "done" for c in campaign["cases"])
     if failed:
         print(f"{failed} of {len(campaign['cases'])} cases not done (errors in campaign.json); "

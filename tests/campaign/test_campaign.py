@@ -218,7 +218,7 @@ def test_fit_writes_material(tiny, tmp_path):
     shutil.copytree(outdir, copy)
     campaign = _campaign(copy)
     result = fit_material(campaign, copy)
-    assert set(result) == {"material", "plots", "model", "excluded"}, result
+    assert set(result) == {"material", "plots", "model", "reason", "warnings", "misfits", "excluded"}, result
     assert result["excluded"] == []
     material = tomllib.loads(Path(result["material"]).read_text())
     phi = sum(c["phi"] for c in campaign["cases"]) / len(campaign["cases"])
@@ -227,6 +227,27 @@ def test_fit_writes_material(tiny, tmp_path):
     assert list(Path(result["plots"]).glob("*.png"))
     with pytest.raises(FileExistsError):
         fit_material(campaign, copy)
+
+
+def test_material_fit_refits_a_campaign_folder(tiny, tmp_path, capsys):
+    """`beamdamp material fit OUTDIR`: the fit again from campaign.json and runs/, no DEM; it prints
+    every candidate's per-amplitude misfits and the model choice, and replaces material.toml only with --force."""
+    pytest.importorskip("constitutive.fit_amplitudes")
+    _, outdir, _ = tiny
+    copy = tmp_path / "out"
+    shutil.copytree(outdir, copy)
+    assert main(["material", "fit", str(copy), "--model", "masing"]) == 0
+    out = capsys.readouterr().out
+    assert "material (masing law)" in out and "model: forced (model = 'masing')" in out
+    for candidate in ("masing ", "largest"):
+        assert candidate in out
+    first = (copy / "material.toml").read_text()
+    assert main(["material", "fit", str(copy)]) == 2 and "--force" in capsys.readouterr().err
+    assert (copy / "material.toml").read_text() == first
+    assert main(["material", "fit", str(copy), "--force"]) == 0
+    out = capsys.readouterr().out
+    assert all(m in out for m in ("dahl", "masing-split", "model: auto"))
+    assert main(["material", "fit", str(tmp_path)]) == 2 and "no campaign.json" in capsys.readouterr().err
 
 
 def test_fit_leaves_out_loops_that_drifted_off_their_pressure(tiny, tmp_path):

@@ -165,3 +165,30 @@ def test_single_pressure_validity_spans_the_target_and_the_measured_stresses():
     c = fit_campaign(loops, model="dahl")
     assert c.validity["pressure_min"] == pytest.approx(1e5, rel=1e-12)
     assert c.validity["pressure_max"] == pytest.approx(1.002e5, rel=1e-12)
+
+
+def test_split_loops_make_auto_pick_the_split_law_and_round_trip(tmp_path):
+    # loops of a Masing law with an amplitude-dependent elastic split (thin loops at large strain,
+    # which no Masing law on the same modulus reduction gives): auto picks masing-split
+    true = dict(G_max=2.5e7, gamma_r=2e-4, a=1.3, G_E=1.5e7, gamma_E=2.5e-4)
+    gms = np.geomspace(1e-5, 1e-2, 4)
+    c = fit_campaign(loops_of(lambda P: MasingLaw(**true, b=1.0), [3e4], [0, 1], 0.002, gms=gms))
+    pf = c.pressures[0]
+    assert c.model == "masing-split" and pf.max_misfit["masing-split"] < 0.02
+    assert pf.max_misfit["masing"] > 0.10 and "no candidate" not in c.reason
+    for k, v in true.items():
+        assert pf.params["masing-split"][k] == pytest.approx(v, rel=0.05), k
+    path = c.write_material(tmp_path / "m.toml", density=1500.0, provenance={"campaign": "synthetic"})
+    law, info = read_material(path)
+    assert info["model"] == "masing" and info["law_table"]["b"] == 1.0
+    assert isinstance(law, MasingLaw) and law.G_E == pytest.approx(pf.params["masing-split"]["G_E"])
+    np.testing.assert_allclose(law.loss_factor(gms), pf.laws["masing-split"].loss_factor(gms), rtol=1e-12)
+
+
+def test_a_material_file_without_the_split_keys_is_the_mkz_law(tmp_path):
+    from constitutive.material import write_material
+
+    path = write_material(tmp_path / "m.toml", MasingLaw(5e8, 1e-3, 0.8))
+    assert "G_E" not in path.read_text() and "gamma_E" not in path.read_text() and "b =" not in path.read_text()
+    law, _ = read_material(path)
+    assert law == MasingLaw(5e8, 1e-3, 0.8) and law.b is None and law.G_E == 0.0

@@ -265,3 +265,142 @@ def test_point_kernel_contract():
     back = law.state_from(g, z0, diss, (2,))
     for a, b in zip(back, state):
         np.testing.assert_allclose(a, b, rtol=1e-14, atol=0)
+
+
+# ---------------------------------------------------------------------------------------------
+# the large-strain exponent b and the parallel elastic branch G_E(A) = G_E / (1 + A/gamma_E)
+# (oracles: the generalised hyperbola in closed form and its Masing rules, the elastic branch
+# tau_E = G_E(A) gamma with A the running maximum of |gamma|, its dissipation by quadrature)
+# ---------------------------------------------------------------------------------------------
+SPLIT = dict(G_max=G_MAX, gamma_r=GAMMA_R, a=1.3, b=1.0, G_E=2e8, gamma_E=5e-4)
+
+
+def gh_interpolated(law):
+    """Piecewise-linear interpolant through the nodes of G_max gamma / (1 + x^a)^(b/a)."""
+    gy = nodes(law)
+    xs = np.concatenate([[0.0], gy])
+    ys = np.concatenate([[0.0], law.G_max * gy / (1.0 + (gy / law.gamma_r) ** law.a) ** (law.b / law.a)])
+    return lambda g: np.sign(g) * np.interp(np.abs(g), xs, ys)
+
+
+def elastic_oracle(path, G_E, gamma_E):
+    A = np.maximum.accumulate(np.abs(path))
+    return G_E / (1.0 + A / gamma_E) * path
+
+
+def test_b_equal_to_a_is_the_mkz_law_to_the_last_bit():
+    path = nested_path()
+    mkz, gen = MasingLaw(G_MAX, GAMMA_R, 0.8), MasingLaw(G_MAX, GAMMA_R, 0.8, b=0.8)
+    # (1 + x^a)^(a/a) = (1 + x^a)^1 is exact in floating point: the same Jenkins elements
+    assert np.array_equal(mkz.stress_history(path), gen.stress_history(path))
+    assert mkz.n_internal == mkz.n_elements and MasingLaw(G_MAX, GAMMA_R, G_E=1e8).n_internal == mkz.n_elements
+
+
+def test_generalised_hyperbola_follows_the_masing_rules_and_plateaus():
+    law = MasingLaw(G_MAX, GAMMA_R, a=1.3, b=1.0)
+    path = nested_path()
+    np.testing.assert_allclose(law_path(law, path)[0], masing_rules(path, gh_interpolated(law)),
+                               rtol=1e-12, atol=1e-12 * G_MAX * GAMMA_R)
+    # b = 1: tau -> G_max gamma_r, so G_sec -> G_max gamma_r / gamma_m (the discrete law to O(node spacing^2))
+    assert law.secant_modulus(0.5) * 0.5 == pytest.approx(G_MAX * GAMMA_R / (1 + (GAMMA_R / 0.5) ** 1.3) ** (1 / 1.3),
+                                                         rel=1e-3)
+    assert law.loss_factor(0.5) == pytest.approx(4 / np.pi, rel=0.02)   # a rectangle at large strain
+
+
+def test_split_law_is_the_masing_part_plus_the_secant_elastic_branch():
+    law = MasingLaw(**SPLIT)
+    path = nested_path()
+    tau, state = law_path(law, path)
+    ref = masing_rules(path, gh_interpolated(law)) + elastic_oracle(path, SPLIT["G_E"], SPLIT["gamma_E"])
+    np.testing.assert_allclose(tau, ref, rtol=1e-12, atol=1e-12 * G_MAX * GAMMA_R)
+    assert law.n_internal == law.n_elements + 1 and state.slip[-1] == np.max(np.abs(path))
+    np.testing.assert_allclose(law.stress_history(path), tau, rtol=1e-13, atol=1e-9)
+    # a linear branch (gamma_E = inf) keeps the Masing rules: the stress is shifted by G_E gamma
+    lin = MasingLaw(G_MAX, GAMMA_R, 0.7, G_E=1e8)
+    np.testing.assert_allclose(lin.stress_history(path), MasingLaw(G_MAX, GAMMA_R, 0.7).stress_history(path) + 1e8 * path,
+                               rtol=1e-12, atol=1e-9)
+
+
+def test_split_dissipation_balances_the_work_and_matches_quadrature():
+    # a growing then decaying sine: the branch dissipates (1/2) int -G_E'(A) A^2 dA while A grows
+    law = MasingLaw(**SPLIT)
+    G_E, gE = SPLIT["G_E"], SPLIT["gamma_E"]
+    t = np.linspace(0.0, 8 * np.pi, 8 * 400 + 1)
+    path = 3e-3 * np.sin(t) * np.minimum(t / (4 * np.pi), 1.0) * np.where(t > 6 * np.pi, 0.5, 1.0)
+    state = law.initial_state(())
+    work, D_iwan = 0.0, 0.0
+    for g0, g1 in zip(path[:-1], path[1:]):
+        p0 = state.slip[:-1]
+        # the Iwan part is piecewise linear in the increment (kinks at p0 +- gamma_j); the elastic
+        # branch by quadrature of G_E(max(A0, |g|)) g
+        kinks = np.concatenate([p0 - law._gy, p0 + law._gy])
+        pts = np.sort(np.concatenate([[g0, g1], kinks[(kinks > min(g0, g1)) & (kinks < max(g0, g1))]]))
+        work += np.trapezoid(np.clip(pts[:, None] - p0, -law._gy, law._gy) @ law._k, pts) * np.sign(g1 - g0)
+        A0 = state.slip[-1]
+        work += quad(lambda g: G_E / (1 + max(A0, abs(g)) / gE) * g, g0, g1, epsabs=0, epsrel=1e-13)[0]
+        _, _, state = law.update(state, np.array(g1))
+    A = np.max(np.abs(path))
+    D_E = quad(lambda s: 0.5 * G_E / gE / (1 + s / gE) ** 2 * s * s, 0.0, A, epsabs=0, epsrel=1e-13)[0]
+    assert float(law.free_energy(state)) + float(state.dissipated) == pytest.approx(work, rel=1e-10)
+    # the branch's share: the same path with G_E = 0 dissipates D_E less
+    iwan = MasingLaw(**{**SPLIT, "G_E": 0.0})
+    _, s_iwan = law_path(iwan, path)
+    assert float(state.dissipated) - float(s_iwan.dissipated) == pytest.approx(D_E, rel=1e-10)
+
+
+@pytest.mark.parametrize("gm", [1e-5, 4e-4, 3e-3])
+def test_split_steady_loop_and_complex_modulus_against_sampled_loops(gm):
+    from constitutive import loop_metrics
+
+    law = MasingLaw(**SPLIT)
+    theta = np.linspace(0, 2 * np.pi * 3, 3 * 4096 + 1)
+    g = gm * np.sin(theta)
+    tau = law.stress_history(g)
+    m = loop_metrics(g[4096:], tau[4096:])
+    tau_m, e_diss = law.steady_loop_energy(gm)
+    # oracle: the Masing loop of the generalised hyperbola plus the branch's G_E(gm) gm
+    F = gh_interpolated(law)
+    pts = np.concatenate([[0.0], nodes(law)[nodes(law) < gm], [gm]])   # F is linear between them
+    iwan_area = 8.0 * np.trapezoid(F(pts), pts) - 4.0 * gm * F(gm)
+    assert tau_m == pytest.approx(F(gm) + SPLIT["G_E"] / (1 + gm / SPLIT["gamma_E"]) * gm, rel=1e-12)
+    assert e_diss == pytest.approx(iwan_area, rel=1e-9)
+    assert m.tau_m == pytest.approx(tau_m, rel=1e-9) and m.e_diss == pytest.approx(e_diss, rel=1e-4)
+    assert law.loss_factor(gm) == pytest.approx(e_diss / (np.pi * tau_m * gm), rel=1e-12)
+    th = theta[2 * 4096:]
+    Gp = np.trapezoid(tau[2 * 4096:] * np.sin(th), th) / (np.pi * gm)
+    Gpp = np.trapezoid(tau[2 * 4096:] * np.cos(th), th) / (np.pi * gm)
+    G = law.complex_modulus(gm)
+    assert G.real == pytest.approx(Gp, rel=1e-4) and G.imag == pytest.approx(Gpp, rel=1e-3)
+    assert law.G_T == pytest.approx(law.complex_modulus(0.0).real) and law.G_T == pytest.approx(G_MAX + 2e8, rel=1e-3)
+
+
+def test_split_kernel_tangent_and_contract():
+    from constitutive.masing import iwan_point
+
+    law = MasingLaw(**SPLIT)
+    k = law.kernel()
+    s0 = law.initial_state(4)
+    _, _, s1 = law.update(s0, np.array([1e-4, 2e-3, -5e-4, 1e-3]))
+    _, _, s1 = law.update(s1, np.array([1e-4, 2e-3, -5e-4, 4e-4]))      # point 3 unloaded inside A
+    for h in (1e-10, -1e-10):                  # both directions: outwards on the envelope and back
+        t1, K, s2 = law.update(s1, s1.gamma + h)
+        t2, _, _ = law.update(s2, s2.gamma + h)
+        np.testing.assert_allclose(K, (t2 - t1) / h, rtol=1e-5)
+    g, z0, diss = law.internal_variables(s1)
+    assert z0.shape == (4, k.n_internal) and k.n_internal == law.n_elements + 1
+    z1, before = np.empty_like(z0), z0.copy()
+    tau, _, psi, D = iwan_point(k.params, 1, g[1], g[1], z0, z1)
+    assert D == 0.0 and np.array_equal(z1[1], z0[1]) and np.array_equal(z0, before)
+    assert tau == pytest.approx(float(law.stress(s1)[1]), rel=1e-14)
+    assert psi == pytest.approx(float(law.free_energy(s1)[1]), rel=1e-14)
+    back = law.state_from(g, z0, diss, (4,))
+    for x, y in zip(back, s1):
+        np.testing.assert_allclose(x, y, rtol=1e-14, atol=0)
+
+
+def test_b_and_elastic_branch_errors_name_the_parameter():
+    for kwargs, match in [({"b": 1.5}, "b must be in"), ({"b": 0.0}, "b must be in"), ({"a": 11.0, "b": 1.0}, "a must be in"),
+                          ({"a": 1.3}, "a must be in"), ({"G_E": -1.0}, "G_E"), ({"G_E": 1e8, "gamma_E": 0.0}, "gamma_E"),
+                          ({"gamma_E": float("nan")}, "gamma_E")]:
+        with pytest.raises(ValueError, match=match):
+            MasingLaw(G_MAX, GAMMA_R, **kwargs)

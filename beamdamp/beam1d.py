@@ -534,21 +534,9 @@ class Beam1D:
         return "largest deflection of each mode over the span"
 
     def deflection_warnings(self, amplitudes) -> list[str]:
-        """Where the small-deflection (linear kinematics) theory of this beam ends, for vibration
-        amplitudes A (m): A > 0.1 L (rotations of ~0.1-0.3 rad: geometric nonlinearity of order
-        (A/L)^2 and more), and on clamped-clamped supports (axially restrained) A above the total
-        thickness (membrane stretching stiffens the beam; not modelled).
+        """``deflection_warnings`` (module function) of this beam.
         Example: ``Beam1D(..., length=0.3, ...).deflection_warnings([10.0])`` -> one warning."""
-        A = float(np.max(np.abs(np.atleast_1d(np.asarray(amplitudes, dtype=float))), initial=0.0))
-        out = []
-        if A > 0.1 * self.length:
-            out.append(f"amplitude {A:g} m is {A / self.length:.0%} of the length {self.length:g} m: small-deflection "
-                       "beam theory (used here) ends near 10 %; the results are an extrapolation")
-        thickness = self.h_bottom + self.h_core + self.h_top
-        if self.support == "clamped-clamped" and A > thickness:
-            out.append(f"amplitude {A:g} m exceeds the thickness {thickness:g} m of a beam with both ends clamped: "
-                       "membrane stretching (not modelled) stiffens it")
-        return out
+        return deflection_warnings(amplitudes, self.length, self.h_bottom + self.h_core + self.h_top, self.support)
 
     def peak_deflection(self, phi) -> tuple[float, complex]:
         """(x, w(x)) of the deflection that defines the amplitude of a shape ``phi`` (free dofs,
@@ -563,15 +551,7 @@ class Beam1D:
         if self.support == "cantilever":
             return self.length, complex((self.deflection_operator([self.length]) @ phi)[0])
         nodal = np.abs(self.expand(phi)[self.field_dofs["w"][self.bases["w"].nodal_dofs[0]]])
-        k = int(np.argmax(nodal))
-        x_nodes = self.mesh.p[0]
-        x = np.linspace(x_nodes[max(k - 1, 0)], x_nodes[min(k + 1, x_nodes.size - 1)], 65)
-        w = np.abs(self.deflection_operator(x) @ phi)
-        j = int(np.argmax(w))
-        x_peak = x[j]
-        if 0 < j < x.size - 1 and w[j - 1] - 2 * w[j] + w[j + 1] < 0:     # parabola through 3 samples
-            x_peak += 0.5 * (w[j - 1] - w[j + 1]) / (w[j - 1] - 2 * w[j] + w[j + 1]) * (x[1] - x[0])
-        return float(x_peak), complex((self.deflection_operator([x_peak]) @ phi)[0])
+        return refine_peak(self.deflection_operator, self.mesh.p[0], nodal, phi)
 
     def point_force(self, x: float) -> np.ndarray:
         """(n,) load vector of a unit transverse force (1 N, +z) at x (m): f = N(x)^T."""
@@ -649,3 +629,36 @@ class Beam1D:
             "EI_monolithic": p["EI_0"] + self.d**2 * EA_b * EA_t / (EA_b + EA_t),
             "mass_per_length": p["m"],
         }
+
+
+def deflection_warnings(amplitudes, length: float, thickness: float, support: str) -> list[str]:
+    """Where the small-deflection (linear kinematics) theory of a beam of ``length`` and total
+    ``thickness`` (m) ends, for vibration amplitudes A (m): A > 0.1 L (rotations of ~0.1-0.3 rad:
+    geometric nonlinearity of order (A/L)^2 and more), and on clamped-clamped supports (axially
+    restrained) A above the total thickness (membrane stretching stiffens the beam; not modelled).
+    Example: ``deflection_warnings([10.0], 0.3, 0.012, "cantilever")`` -> one warning."""
+    A = float(np.max(np.abs(np.atleast_1d(np.asarray(amplitudes, dtype=float))), initial=0.0))
+    out = []
+    if A > 0.1 * length:
+        out.append(f"amplitude {A:g} m is {A / length:.0%} of the length {length:g} m: small-deflection "
+                   "beam theory (used here) ends near 10 %; the results are an extrapolation")
+    if support == "clamped-clamped" and A > thickness:
+        out.append(f"amplitude {A:g} m exceeds the thickness {thickness:g} m of a beam with both ends clamped: "
+                   "membrane stretching (not modelled) stiffens it")
+    return out
+
+
+def refine_peak(deflection_operator, x_nodes, nodal, phi) -> tuple[float, complex]:
+    """(x, w(x)) of the largest deflection of ``phi``: from the node of largest ``nodal`` |w|
+    (at ``x_nodes``), refined on 32 points per element over the two elements beside it and a
+    parabola through the best three; ``deflection_operator(x)`` gives w at x from ``phi``'s dofs.
+    Example: ``refine_peak(beam.deflection_operator, beam.mesh.p[0], abs(w_nodes), phi)``."""
+    k = int(np.argmax(nodal))
+    x_nodes = np.asarray(x_nodes)
+    x = np.linspace(x_nodes[max(k - 1, 0)], x_nodes[min(k + 1, x_nodes.size - 1)], 65)
+    w = np.abs(deflection_operator(x) @ phi)
+    j = int(np.argmax(w))
+    x_peak = x[j]
+    if 0 < j < x.size - 1 and w[j - 1] - 2 * w[j] + w[j + 1] < 0:     # parabola through 3 samples
+        x_peak += 0.5 * (w[j - 1] - w[j + 1]) / (w[j - 1] - 2 * w[j] + w[j + 1]) * (x[1] - x[0])
+    return float(x_peak), complex((deflection_operator([x_peak]) @ phi)[0])

@@ -73,6 +73,18 @@ class Layer:
         return 2.0 * self.G * self.nu / ((1.0 - 2.0 * self.nu) if plane == "strain" else (1.0 - self.nu))
 
 
+def lame_from_bulk(K, G, plane: str):
+    """In-plane Lame constant (Pa) of an isotropic point with bulk modulus K and shear modulus G
+    (complex allowed): lam3 = K - 2G/3 (plane strain), 2 G lam3/(lam3 + 2G) = 2G(3K - 2G)/(3K + 4G)
+    (plane stress, sigma_yy = 0). With K = 2G(1 + nu)/3(1 - 2 nu) it is ``Layer.lame``.
+
+    Example: ``lame_from_bulk(5/3, 1.0, "strain")`` -> 1.0 (nu = 1/4)."""
+    if plane not in PLANES:
+        raise ValueError(f"plane must be one of {', '.join(PLANES)} (got {plane!r})")
+    lam3 = K - 2.0 * np.asarray(G) / 3.0
+    return lam3 if plane == "strain" else 2.0 * G * lam3 / (lam3 + 2.0 * G)
+
+
 @dataclass(frozen=True)
 class StripMode:
     """One natural mode of the strip: wavenumber index ``n`` (k = n pi/L; n = 0: thickness-shear,

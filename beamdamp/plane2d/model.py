@@ -343,6 +343,37 @@ class Plane2D:
         return {"stress": np.column_stack([s_xx, s_zz, G * gam]), "mean_stress": -(s_xx + s_yy + s_zz) / 3,
                 "dissipation_density": math.pi * G.imag * energy}
 
+    # ------------------------------------------------- amplitudes (as beam1d defines them)
+    @property
+    def amplitude_definition(self) -> str:
+        """In words, the deflection that ``peak_deflection`` calls a mode's amplitude."""
+        if self.support == "cantilever":
+            return f"tip deflection (x = {self.length:g} m) at the core's mid-height"
+        return "largest deflection of each mode over the span, at the core's mid-height"
+
+    def deflection_warnings(self, amplitudes) -> list[str]:
+        """``beamdamp.beam1d.deflection_warnings`` of this section (total thickness, support)."""
+        from beamdamp.beam1d import deflection_warnings
+
+        return deflection_warnings(amplitudes, self.length, float(self.z_interfaces[-1]), self.support)
+
+    def peak_deflection(self, phi) -> tuple[float, complex]:
+        """(x, w(x)) of the deflection at the core's mid-height that defines the amplitude of a
+        shape ``phi`` (free dofs), as beam1d's ``Beam1D.peak_deflection``: the tip for a
+        cantilever, else the point of largest |w| over the span (largest at the element ends,
+        refined by ``beamdamp.beam1d.refine_peak``). Scaling ``phi * A / w`` makes it A (m).
+        Example: ``model.peak_deflection(modes.vectors[:, 0])``."""
+        from beamdamp.beam1d import refine_peak
+
+        phi = np.asarray(phi)
+        if not hasattr(self, "_deflection_ends"):      # cached: the equivalent-linear passes ask every time
+            self._x_ends = np.linspace(0.0, self.length, self.n_elements + 1)
+            self._deflection_ends = self.deflection_operator(self._x_ends)
+        if self.support == "cantilever":
+            return self.length, complex((self._deflection_ends[-1] @ phi)[0])
+        nodal = np.abs(self._deflection_ends @ phi)
+        return refine_peak(self.deflection_operator, self._x_ends, nodal, phi)
+
     def deflection_operator(self, x: np.ndarray) -> sp.csr_matrix:
         """(len(x), n) sparse: w at (x, mid-height of the core) from the free dofs (interpolation
         of the element, ``Basis.probes``)."""

@@ -1,0 +1,371 @@
+"""Granular (Dahl-family) cores in the 2D section model: equivalent-linear modes versus amplitude.
+
+Continuum generalisation of the reduced law (docs/plane2d.md, "Granular cores"). At each core
+quadrature point the harmonic strain amplitude eps (complex; 3D, with eps_yy = 0 in plane strain
+and sigma_yy = 0 in plane stress) is split into its volumetric part tr eps and its deviator
+e = eps - (tr eps / 3) I. The deviatoric stress follows the law at the equivalent shear strain
+amplitude
+
+    gamma_eq = sqrt(2 e : conj(e))  = sqrt(2 (|e_xx|^2 + |e_yy|^2 + |e_zz|^2) + |gamma_xz|^2),
+
+which is the engineering shear strain gamma itself in simple shear (e_xz = gamma/2, the rest 0),
+so that the law's first-harmonic complex modulus G*(gamma_eq) at the local pressure p (the law's
+P, or P0 + dp with ``pressure_coupling``) gives s = 2 G* e; the bulk response is elastic,
+p - P0 = -K tr eps (compression positive). In simple shear at constant pressure this is the 1D
+law exactly. The in-plane Lame constant of the point follows from (K, G*) (``lame_from_bulk``).
+
+The core stiffness is linear in the point values (lam_q, G_q) (b = width, w_q the quadrature
+weight):
+
+    K_core = b sum_q w_q [lam_q v_q v_q^T + G_q (2 a_q a_q^T + 2 c_q c_q^T + g_q g_q^T)]
+
+with the point's strain rows a = d u_x, c = d w_z, g = d(u_z + w_x), v = a + c (the energy
+(lam + 2G)(u_x^2 + w_z^2) + 2 lam u_x w_z + G gamma_xz^2 of ``beamdamp.plane2d.model``). The
+per-point matrices are computed once from the core ``Basis`` of the model (shape-function
+gradients at the quadrature points), so that an iteration re-assembles only the core's entries,
+as two sparse matrix-vector products (``GranularCore2D.stiffness``); tested equal to the model's
+forms with the same modulus field (``Plane2D.stiffness(G_q)`` at constant nu).
+
+Equivalent-linear iteration (``GranularCore2D.amplitude_curves``), per mode and amplitude A (m,
+``Plane2D.peak_deflection``: the tip deflection of a cantilever at the core's mid-height, else the
+mode's largest deflection): scale the shape to A, gamma_eq and G*(gamma_eq) at every core point,
+K(G*), and one step of residual inverse iteration phi <- phi - F^-1 (K - lambda M) phi with
+lambda the (unconjugated) Rayleigh quotient and F a sparse LU of K - sigma M kept over passes
+(refactorised at each amplitude and whenever the iteration slows down), until lambda changes by
+less than ``tol``. frequency_hz = sqrt(Re lambda)/2 pi, loss_factor = Im lambda/Re lambda.
+
+Example::
+
+    core = GranularCore2D(model, law, bulk_modulus=121e6)
+    curves = core.amplitude_curves([1e-5, 1e-4, 1e-3], modes=[1, 2])
+    curves[0][2]["loss_factor"]
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as sla
+
+from beamdamp.plane2d.exact import lame_from_bulk
+
+
+def equivalent_shear_strain(e_xx, e_yy, e_zz, gamma_xz) -> np.ndarray:
+    """gamma_eq = sqrt(2 e : conj(e)) of the strain amplitudes (complex allowed; gamma_xz the
+    engineering shear strain), e the deviator of eps = diag(e_xx, e_yy, e_zz) + gamma_xz/2 (xz):
+    gamma_eq = sqrt(2 sum_i |eps_ii - tr/3|^2 + |gamma_xz|^2). Simple shear gives |gamma_xz|.
+    For a proportional (in-phase) strain path it is the amplitude of sqrt(2 e(t):e(t)); otherwise
+    sqrt(2) times its RMS value over a cycle.
+
+    Example: ``equivalent_shear_strain(0, 0, 0, 1e-4)`` -> 1e-4."""
+    e_xx, e_yy, e_zz = (np.asarray(a) for a in (e_xx, e_yy, e_zz))
+    m = (e_xx + e_yy + e_zz) / 3.0
+    return np.sqrt(2.0 * (np.abs(e_xx - m) ** 2 + np.abs(e_yy - m) ** 2 + np.abs(e_zz - m) ** 2)
+                   + np.abs(np.asarray(gamma_xz)) ** 2)
+
+
+def point_operators(model, layer: int) -> dict:
+    """Strain operators at the quadrature points of ``layer``'s elements of a ``Plane2D``: sparse
+    (n_points, n_free) ``E_xx`` = du/dx, ``E_zz`` = dw/dz, ``G_xz`` = du/dz + dw/dx (points ordered
+    element by element as ``Basis.global_coordinates``), ``w`` = b dx per point (m^3), and the
+    per-element arrays they are made of: strain rows ``a``, ``c``, ``g`` (n_el, n_qp, 18) over
+    the element's dofs ``loc`` (n_el, 18: free-dof index or -1), ``w_local`` (n_el, n_qp)."""
+    basis = model._layer_basis[layer]
+    ed = np.asarray(basis.element_dofs)                       # (9, ne) scalar dofs
+    nb, ne = ed.shape
+    nq = basis.X.shape[1]
+    gx = np.stack([np.asarray(basis.basis[i][0].grad[0]) for i in range(nb)], axis=-1)   # (ne, nq, nb)
+    gz = np.stack([np.asarray(basis.basis[i][0].grad[1]) for i in range(nb)], axis=-1)
+    w = model.width * np.asarray(basis.dx)
+    free = -np.ones(model.n_total, dtype=np.int64)
+    free[model.free_dofs] = np.arange(model.n)
+    loc = np.concatenate([free[ed.T], free[ed.T + model.N]], axis=1)
+    zero = np.zeros_like(gx)
+    a, c, g = np.concatenate([gx, zero], -1), np.concatenate([zero, gz], -1), np.concatenate([gz, gx], -1)
+    rows = np.broadcast_to(np.arange(ne * nq).reshape(ne, nq, 1), a.shape)
+    cols = np.broadcast_to(loc[:, None, :], a.shape)
+    ok = cols >= 0
+
+    def op(vals):
+        return sp.csr_matrix((vals[ok], (rows[ok], cols[ok])), shape=(ne * nq, model.n))
+
+    return {"E_xx": op(a), "E_zz": op(c), "G_xz": op(g), "w": w.ravel(), "a": a, "c": c, "g": g,
+            "loc": loc, "w_local": w}
+
+
+def energy_density(lam, G, e_xx, e_zz, gamma_xz):
+    """Twice the in-plane strain energy density (Pa) of the strain (e_xx, e_zz, gamma_xz), not
+    conjugated (complex moduli and amplitudes: the bilinear form of K):
+    lam (e_xx + e_zz)^2 + 2G (e_xx^2 + e_zz^2) + G gamma_xz^2. Example: ``energy_density(0, 1, 0, 0, 1)`` -> 1."""
+    return lam * (e_xx + e_zz) ** 2 + 2.0 * G * (e_xx ** 2 + e_zz ** 2) + G * gamma_xz ** 2
+
+
+class GranularCore2D:
+    """The core of a ``Plane2D`` model with a Dahl-family law and an elastic bulk modulus
+    ``bulk_modulus`` K (Pa): point strains, the law's moduli, the core stiffness assembled from
+    per-point values, and the equivalent-linear curves (module docstring for the equations).
+
+    ``law``: a law with ``complex_modulus(gamma_a)`` at its own pressure P (Pa) and ``G_T``;
+    ``pressure_coupling`` (bool): the law's pressure moves with the local volumetric strain
+    (p = P + dp, dp = -K tr eps) -- not available yet (ValueError).
+
+    Example: ``GranularCore2D(model, DahlLaw(G_E=1e6, G_D=2e6, mu_D=0.2, P=3e4), 6e6)``."""
+
+    def __init__(self, model, law, bulk_modulus: float, pressure_coupling: bool = False) -> None:
+        t0, c0 = time.perf_counter(), time.process_time()
+        K = float(bulk_modulus)
+        if not (math.isfinite(K) and K > 0):
+            raise ValueError(f"bulk modulus K must be > 0 Pa (got {bulk_modulus})")
+        if pressure_coupling:
+            raise ValueError("model.pressure_coupling = true: not available in plane2d yet (the law's response to "
+                             "an oscillating pressure is still missing); use false (p = P0 at every point)")
+        self.model, self.law, self.K = model, law, K
+        self.pressure_coupling = bool(pressure_coupling)
+        self.P0 = float(getattr(law, "P", float("nan")))
+        ops = point_operators(model, model.core)
+        self.E_xx, self.E_zz, self.G_xz, self.w = ops["E_xx"], ops["E_zz"], ops["G_xz"], ops["w"]
+        self.x, self.z = model.x_core, model.z_core
+        # the faces' point strains: the Rayleigh quotient as a sum of point energies (phi^T K phi of the
+        # assembled K loses ~eps lambda_max/lambda_1 ~ 1e-8 of lambda_1 to cancellation; this does not)
+        self._faces = []
+        for j, layer in enumerate(model.layers):
+            if j != model.core:
+                f = point_operators(model, j)
+                self._faces.append((f, float(np.real(layer.lame(model.plane))), float(np.real(layer.G))))
+        a, c, g, w, loc = ops["a"], ops["c"], ops["g"], ops["w_local"], ops["loc"]
+        ne, nq = w.shape
+        # per-point core matrices, laid on one pattern with the faces' stiffness and the mass
+        lam_loc = w[..., None, None] * np.einsum("eqi,eqj->eqij", a + c, a + c)
+        G_loc = w[..., None, None] * (2 * np.einsum("eqi,eqj->eqij", a, a) + 2 * np.einsum("eqi,eqj->eqij", c, c)
+                                      + np.einsum("eqi,eqj->eqij", g, g))
+        li, lj = np.broadcast_to(loc[:, None, :, None], lam_loc.shape), np.broadcast_to(loc[:, None, None, :],
+                                                                                        lam_loc.shape)
+        keep = (li >= 0) & (lj >= 0)
+        n = model.n
+        pair = li[keep] * n + lj[keep]
+        point = np.broadcast_to(np.arange(ne * nq).reshape(ne, nq, 1, 1), lam_loc.shape)[keep]
+        self.K_faces = model.stiffness(G_core=0.0).tocoo()
+        M = model.M.tocoo()
+        lin_f, lin_m = self.K_faces.row.astype(np.int64) * n + self.K_faces.col, M.row.astype(np.int64) * n + M.col
+        pattern, inv = np.unique(np.concatenate([pair, lin_f, lin_m]), return_inverse=True)
+        n_pair = pair.size
+        n_pt = ne * nq
+        self._P = sp.csr_matrix((np.concatenate([lam_loc[keep], G_loc[keep]]),
+                                 (np.concatenate([inv[:n_pair], inv[:n_pair]]),
+                                  np.concatenate([point, point + n_pt]))), shape=(pattern.size, 2 * n_pt))
+        self._faces_data = np.bincount(inv[n_pair:n_pair + lin_f.size], weights=self.K_faces.data,
+                                       minlength=pattern.size)
+        self._mass_data = np.bincount(inv[n_pair + lin_f.size:], weights=M.data, minlength=pattern.size)
+        self._indices = (pattern % n).astype(np.int32)
+        self._indptr = np.concatenate([[0], np.cumsum(np.bincount(pattern // n, minlength=n))]).astype(np.int32)
+        self.M = model.M
+        self.timings = {"setup_s": time.perf_counter() - t0, "setup_cpu_s": time.process_time() - c0}
+
+    # ----------------------------------------------------------------- point values
+    def point_strains(self, u: np.ndarray) -> dict[str, np.ndarray]:
+        """Core point strain amplitudes of the free-dof vector ``u``: e_xx, e_zz, gamma_xz
+        (engineering), per point (ordering of ``model.x_core``)."""
+        return {"e_xx": self.E_xx @ u, "e_zz": self.E_zz @ u, "gamma_xz": self.G_xz @ u}
+
+    def point_moduli(self, u: np.ndarray, G_q=None) -> dict[str, np.ndarray]:
+        """At each core point for the amplitude ``u`` (m): gamma_eq (module docstring), the law's
+        G* = G' + iG'' (Pa) there, the in-plane Lame constant lam (Pa) from (K, G*), the
+        volumetric strain tr eps and the pressure amplitude dp = K |tr eps| (Pa).
+
+        e_yy (plane stress: sigma_yy = 0) needs the point's moduli: it is taken with ``G_q`` (the
+        current iterate's; default G_T) and gamma_eq, G* evaluated once (the iteration makes them
+        consistent)."""
+        s = self.point_strains(u)
+        plane = self.model.plane
+        G_prev = np.full(self.w.shape, complex(self.law.G_T)) if G_q is None else np.asarray(G_q)
+        if plane == "strain":
+            e_yy = np.zeros_like(s["e_xx"])
+        else:                                    # sigma_yy = lam3 tr eps + 2 G e_yy = 0
+            lam3 = self.K - 2.0 * G_prev / 3.0
+            e_yy = -lam3 * (s["e_xx"] + s["e_zz"]) / (lam3 + 2.0 * G_prev)
+        gamma_eq = equivalent_shear_strain(s["e_xx"], e_yy, s["e_zz"], s["gamma_xz"])
+        G = np.asarray(self.law.complex_modulus(gamma_eq), dtype=complex)
+        G = np.broadcast_to(G, gamma_eq.shape)
+        tr = s["e_xx"] + e_yy + s["e_zz"]
+        return {"gamma_eq": gamma_eq, "G": G, "lam": lame_from_bulk(self.K, G, plane), "trace": tr,
+                "dp": self.K * np.abs(tr), **s, "e_yy": e_yy}
+
+    # ------------------------------------------------------------------ matrices
+    def _data(self, lam_q, G_q, sigma: complex = 0.0) -> np.ndarray:
+        coef = np.concatenate([np.broadcast_to(lam_q, self.w.shape), np.broadcast_to(G_q, self.w.shape)]).astype(complex)
+        sigma = complex(sigma)
+        re = self._P @ coef.real + self._faces_data - sigma.real * self._mass_data
+        return re + 1j * (self._P @ coef.imag - sigma.imag * self._mass_data)
+
+    def stiffness(self, lam_q, G_q, sigma: complex = 0.0) -> sp.csr_matrix:
+        """K(lam_q, G_q) - sigma M on the free dofs (N/m): the faces' stiffness plus the core's from
+        its point values (Pa; scalars or one per core point, complex allowed)."""
+        n = self.model.n
+        return sp.csr_matrix((self._data(lam_q, G_q, complex(sigma)), self._indices, self._indptr), shape=(n, n))
+
+    def core_product(self, lam_q, G_q, u: np.ndarray) -> np.ndarray:
+        """K_core(lam_q, G_q) u (N) without assembling: the point strains of u, the point stresses
+        of the energy (``energy_density``), and the transposed strain operators."""
+        e_xx, e_zz, gam = self.E_xx @ u, self.E_zz @ u, self.G_xz @ u
+        vol = self.w * lam_q * (e_xx + e_zz)
+        return (self.E_xx.T @ (vol + 2 * self.w * G_q * e_xx) + self.E_zz.T @ (vol + 2 * self.w * G_q * e_zz)
+                + self.G_xz.T @ (self.w * G_q * gam))
+
+    def rayleigh(self, phi: np.ndarray, lam_q, G_q) -> complex:
+        """lambda = phi^T K phi / phi^T M phi (unconjugated: stationary for complex symmetric K),
+        K with the core's point values (lam_q, G_q), the numerator summed as point energies
+        (``energy_density``) over every layer's quadrature points."""
+        num = 0.0
+        for ops, lam_f, G_f in self._faces:
+            num += np.sum(ops["w"] * energy_density(lam_f, G_f, ops["E_xx"] @ phi, ops["E_zz"] @ phi, ops["G_xz"] @ phi))
+        num = num + np.sum(self.w * energy_density(lam_q, G_q, self.E_xx @ phi, self.E_zz @ phi, self.G_xz @ phi))
+        return complex(num / (phi @ (self.M @ phi)))
+
+    # ------------------------------------------------------------------- curves
+    def strain_amplitudes(self, shapes, amplitudes) -> np.ndarray:
+        """(n_shapes, n_amp) largest gamma_eq of each shape (columns, free dofs) scaled to each
+        amplitude A (m, ``Plane2D.peak_deflection``), at the small-amplitude moduli."""
+        out = []
+        for phi in np.atleast_2d(np.asarray(shapes).T):
+            w_ref = self.model.peak_deflection(phi)[1]
+            g = self.point_moduli(phi / w_ref)["gamma_eq"].max() if w_ref != 0 else np.inf
+            out.append(g * np.asarray(amplitudes, dtype=float))
+        return np.array(out)
+
+    def small_amplitude_curves(self, amplitudes, shapes) -> list[list[dict]]:
+        """First-order curves of the G_T shapes ``shapes`` (columns): lambda(A) = phi^T K(G*(A))
+        phi / phi^T M phi with G*, lam from each scaled shape's point strains, no shape update
+        (as ``beamdamp.nonlinear.equivalent_linear.small_amplitude_curves`` for beam1d)."""
+        A = _amplitudes(amplitudes)
+        out = []
+        for phi in np.asarray(shapes).T:
+            phi = phi / self.model.peak_deflection(phi)[1]
+            rows = []
+            for amp in A:
+                pm = self.point_moduli(phi * amp)
+                lam = self.rayleigh(phi, pm["lam"], pm["G"])
+                rows.append(_row(amp, lam, pm, 0))
+            out.append(rows)
+        return out
+
+    def amplitude_curves(self, amplitudes, modes=(1,), start=None, tol: float = 1e-9, max_iter: int = 200,
+                         slow: float = 0.3) -> list[list[dict]]:
+        """Equivalent-linear backbone and damping curves of ``modes`` (1-based elastic modes) at
+        each amplitude (m), in the order of ``amplitudes`` (swept in increasing order, each
+        continued from the previous solution). ``start``: the small-amplitude ``Modes`` (G_T
+        core). A pass whose change of lambda fell by less than the factor ``slow`` since the
+        previous pass refactorises. Returns per mode [{amplitude, frequency_hz, loss_factor,
+        gamma_max, pressure_amplitude_max, iterations, factorisations}]; ValueError when an
+        iteration does not converge in ``max_iter`` passes. ``self.timings`` gains the CPU
+        seconds of the parts (``curves_*``).
+
+        Example: ``core.amplitude_curves([1e-4, 1e-3], modes=[1])[0][1]["loss_factor"]``."""
+        from beamdamp.plane2d.model import solve_modes
+
+        A = _amplitudes(amplitudes)
+        modes = [int(m) for m in np.atleast_1d(modes)]
+        if min(modes) < 1:
+            raise ValueError(f"modes must be >= 1 (got {modes})")
+        if start is None:
+            start = solve_modes(self.model, max(modes), G_core=float(self.law.G_T))
+        M = self.M
+        cpu = {"moduli": 0.0, "rayleigh": 0.0, "factorisation": 0.0, "solve": 0.0}
+        out = []
+        n = self.model.n
+        for m in modes:
+            phi = start.vectors[:, m - 1].astype(complex)
+            lam = complex(start.eigenvalues[m - 1])
+            G_q, lu, sigma, moduli_f = None, None, None, None
+            rows = [None] * A.size
+            for k in np.argsort(A):
+                amp = A[k]
+                n_fact, dlam_old, small_old = 0, None, False
+                for it in range(1, max_iter + 1):
+                    c0 = time.process_time()
+                    w_ref = self.model.peak_deflection(phi)[1]
+                    if abs(w_ref) == 0.0:
+                        raise ValueError(f"mode {m} has no transverse deflection; amplitudes cannot be defined")
+                    pm = self.point_moduli(phi * (amp / w_ref), G_q)
+                    G_q = pm["G"]
+                    c1 = time.process_time()
+                    lam_old, lam = lam, self.rayleigh(phi, pm["lam"], G_q)
+                    c2 = time.process_time()
+                    cpu["moduli"] += c1 - c0
+                    cpu["rayleigh"] += c2 - c1
+                    dlam = abs(lam - lam_old)
+                    small = it > 1 and dlam <= tol * abs(lam)
+                    if small and small_old:          # two passes in a row: not a turning point of the iteration
+                        break
+                    small_old = small
+                    if lu is None or (dlam_old is not None and dlam > slow * dlam_old):
+                        # shift at the previous estimate, never at the Rayleigh quotient itself
+                        sigma = lam_old if lam_old != lam else lam * (1 - 1e-9)
+                        data = self._data(pm["lam"], G_q, sigma)
+                        lu = sla.splu(sp.csc_matrix((data, self._indices, self._indptr), shape=(n, n)),
+                                      permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,   # symmetric: CSR = CSC
+                                      options={"SymmetricMode": True})
+                        moduli_f, n_fact = (pm["lam"], G_q), n_fact + 1
+                    dlam_old = dlam
+                    c3 = time.process_time()
+                    cpu["factorisation"] += c3 - c2
+                    # residual inverse iteration phi - F^-1 (K - lam M) phi, F = K_f - sigma M, written as
+                    # F^-1 [(lam - sigma) M phi - (K - K_f) phi]: no cancellation against phi itself, and
+                    # (K - K_f) phi from the point values' change (no assembly)
+                    x = lu.solve((lam - sigma) * (M @ phi)
+                                 - self.core_product(pm["lam"] - moduli_f[0], G_q - moduli_f[1], phi))
+                    phi = x / np.sqrt(abs(x @ (M @ x)))
+                    cpu["solve"] += time.process_time() - c3
+                else:
+                    raise ValueError(f"analysis.amplitudes: the equivalent-linear iteration for mode {m} at amplitude "
+                                     f"{amp:g} m did not converge in {max_iter} passes; use fewer or smaller "
+                                     "amplitudes")
+                rows[k] = _row(amp, lam, pm, it, n_fact)
+                rows[k]["shape"] = phi * (amp / w_ref)
+            out.append(rows)
+        self.timings.update({f"curves_{k}_cpu_s": v for k, v in cpu.items()})
+        return out
+
+    def cell_fields(self, u: np.ndarray, G_q=None) -> dict[str, np.ndarray]:
+        """Per element of the whole mesh for the amplitude ``u`` (free dofs, m), core values
+        averaged over each core element's points (quadrature weights), 0 in the faces:
+        ``gamma_eq`` (-), ``mean_stress`` P0 (Pa, the law's static pressure), ``pressure_amplitude``
+        K |tr eps| (Pa), ``pressure_min`` P0 - K |tr eps| (Pa; <= 0: the point unjams in the
+        cycle), ``storage_modulus`` G' and ``loss_modulus`` G'' (Pa), and ``dissipation_density``
+        pi G''(gamma_eq) gamma_eq^2 (J/m^3 per cycle: the law's loop energy at the point's
+        amplitude; the bulk part is elastic)."""
+        pm = self.point_moduli(u, G_q)
+        model = self.model
+        ne = int(np.sum(model.element_layer == model.core))
+        w = self.w.reshape(ne, -1)
+        avg = lambda q: (np.asarray(q).reshape(ne, -1) * w).sum(axis=1) / w.sum(axis=1)     # noqa: E731
+        core = np.flatnonzero(model.element_layer == model.core)
+        fields = {"gamma_eq": pm["gamma_eq"], "pressure_amplitude": pm["dp"],
+                  "pressure_min": self.P0 - pm["dp"], "storage_modulus": pm["G"].real,
+                  "loss_modulus": pm["G"].imag,
+                  "dissipation_density": math.pi * pm["G"].imag * pm["gamma_eq"] ** 2}
+        out = {}
+        for name, q in fields.items():
+            full = np.zeros(model.element_layer.size)
+            full[core] = avg(q)
+            out[name] = full
+        mean = np.zeros(model.element_layer.size)
+        mean[core] = self.P0
+        out["mean_stress"] = mean
+        return out
+
+
+def _amplitudes(amplitudes) -> np.ndarray:
+    A = np.asarray(amplitudes, dtype=float).ravel()
+    if A.size == 0 or not np.all(np.isfinite(A)) or np.any(A <= 0):
+        raise ValueError(f"amplitudes must be finite and > 0 m (got {amplitudes!r})")
+    return A
+
+
+def _row(amp, lam, pm, iterations, factorisations=0) -> dict:
+    return {"amplitude": float(amp), "frequency_hz": float(math.sqrt(max(lam.real, 0.0)) / (2 * math.pi)),
+            "loss_factor": float(lam.imag / lam.real), "gamma_max": float(pm["gamma_eq"].max()),
+            "pressure_amplitude_max": float(pm["dp"].max()), "iterations": int(iterations),
+            "factorisations": int(factorisations)}

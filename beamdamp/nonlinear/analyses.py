@@ -103,7 +103,7 @@ def nonlinear_modal(scene, beam, outdir: Path) -> dict:
     ``amplitudes`` each mode's amplitude curve from the model ``[model] fidelity`` picks."""
     from beamdamp.analyses.modal import solve_modes
     from beamdamp.nonlinear.core import CoreBeam
-    from beamdamp.nonlinear.equivalent_linear import amplitude_curves
+    from beamdamp.nonlinear.equivalent_linear import amplitude_curves, small_amplitude_curves
     from beamdamp.nonlinear.transient import small_amplitude_modulus
 
     amplitudes = scene.analysis["amplitudes"]
@@ -117,7 +117,16 @@ def nonlinear_modal(scene, beam, outdir: Path) -> dict:
             "expected_error": {"source": "exact in the limit of a vanishing amplitude"}}
         return summary
     n_modes = scene.analysis["modes"]
-    core = CoreBeam(beam, law)
+    if beam.model_kind == "plane2d":     # its own core: the continuum law at the core points
+        from beamdamp.plane2d.granular import granular_core
+
+        core = granular_core(scene, beam)
+        strains, el_curves, sa_curves = core.strain_amplitudes, core.amplitude_curves, core.small_amplitude_curves
+    else:
+        core = CoreBeam(beam, law)
+        strains = lambda shapes, amps: core_strain_amplitudes(core, shapes, amps)       # noqa: E731
+        el_curves = lambda amps, **kw: amplitude_curves(core, amps, **kw)                # noqa: E731
+        sa_curves = lambda amps, shapes: small_amplitude_curves(core, amps, shapes)      # noqa: E731
     linear = solve_modes(beam, small_amplitude_modulus(law, core.w.size), n_modes)
     # an axial mode has no transverse amplitude: its curve is left empty (a deflection of ~0 would
     # scale it to absurd strains)
@@ -125,18 +134,16 @@ def nonlinear_modal(scene, beam, outdir: Path) -> dict:
     if not modes:
         raise ValueError(f"analysis.amplitudes: none of the {n_modes} lowest modes is a bending mode; "
                          "amplitudes (deflections) apply to bending modes only")
-    gamma = core_strain_amplitudes(core, linear.vectors.real[:, [m - 1 for m in modes]], amplitudes)
+    gamma = strains(linear.vectors.real[:, [m - 1 for m in modes]], amplitudes)
     decision = choose(law, gamma.ravel(), "modal", scene.model.get("fidelity", "auto"))
     choice = decision["choice"]
     if choice == "linear":
         curves = [[{"amplitude": a, "frequency_hz": float(linear.frequency_hz[m - 1]), "loss_factor": 0.0}
                    for a in amplitudes] for m in modes]
     elif choice == "small-amplitude":
-        from beamdamp.nonlinear.equivalent_linear import small_amplitude_curves
-
-        curves = small_amplitude_curves(core, amplitudes, linear.vectors[:, [m - 1 for m in modes]])
+        curves = sa_curves(amplitudes, linear.vectors[:, [m - 1 for m in modes]])
     elif choice == "equivalent-linear":
-        curves = amplitude_curves(core, amplitudes, modes=modes, start=linear)
+        curves = el_curves(amplitudes, modes=modes, start=linear)
         # trade.json is keyed by the xi of the iterated (equivalent-linear) strain, not the
         # linear shape's (2.3x apart at 1 mm tip amplitude): look the expected error up there
         g_el = np.array([r["gamma_max"] for rows in curves for r in rows])
@@ -145,6 +152,8 @@ def nonlinear_modal(scene, beam, outdir: Path) -> dict:
             decision["xi_range_linear_shape"] = decision["xi_range"]
             decision["xi_range"] = [float(np.nanmin(xi_el)), float(np.nanmax(xi_el))]
             decision["expected_error"] = expected_equivalent_linear_error(*decision["xi_range"])
+    elif beam.model_kind == "plane2d":
+        raise ValueError(f"model.fidelity = {choice!r}: plane2d has no transient analysis yet; use beam1d")
     else:
         curves = [transient_curve(core, m, amplitudes)[1] for m in modes]
     by_mode = dict(zip(modes, curves))
@@ -176,6 +185,10 @@ def nonlinear_modal(scene, beam, outdir: Path) -> dict:
             for r in rows:
                 writer.writerow([i + 1, f"{r['amplitude']:.9g}", f"{r['frequency_hz']:.9g}", f"{r['loss_factor']:.9g}"])
     files.append("amplitude_curves.csv")
+    if beam.model_kind == "plane2d" and scene.output["vtk"] and choice == "equivalent-linear":
+        from beamdamp.plane2d.granular import write_amplitude_series
+
+        files += [str(Path(f).relative_to(outdir)) for f in write_amplitude_series(outdir, core, by_mode)]
     if scene.output["plots"]:
         from beamdamp.nonlinear.plots import plot_amplitude_curves
 

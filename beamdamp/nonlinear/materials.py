@@ -168,6 +168,7 @@ register_material_model(
         "n_D": Key("float", 1.0, positive, "Dahl exponent n_D (default 1)"),
         "G_NL": Key("float", 0.0, nonnegative, "cubic modulus G_NL, Pa (default 0)"),
         "density": Key("float", check=nonnegative, doc="bulk density phi rho_p, kg/m^3"),
+        "K": Key("float", None, positive, "bulk modulus of the layer, Pa (model.kind = plane2d)"),
     },
     build_dahl,
     "granular core, reduced Dahl law (core only)",
@@ -178,6 +179,7 @@ register_material_model(
         "file": Key("str", doc="material.toml written by `beamdamp calibrate` (relative to the scene)"),
         "density": Key("float", None, nonnegative, "bulk density phi rho_p, kg/m^3 (default: the file's)"),
         "P": Key("float", None, positive, "confining pressure, Pa, for a pressure-dependent material file"),
+        "K": Key("float", None, positive, "bulk modulus of the layer, Pa (model.kind = plane2d)"),
     },
     build_file,
     "core law read from a material file (core only)",
@@ -208,6 +210,8 @@ register_material_model(
         "dem_cache": Key("str", None, doc="calibration = dem: cache folder of campaigns (default $BEAMDAMP_CACHE "
                          "or ~/.cache/beamdamp)"),
         "dem_workers": Key("int", None, at_least(1), "calibration = dem: dask workers (default: the cores)"),
+        "K": Key("float", None, positive, "bulk modulus of the layer, Pa (model.kind = plane2d; default: the "
+                 "effective-medium K_EMT)"),
     },
     build_granular,
     "granular core, law predicted by effective-medium theory (core only)",

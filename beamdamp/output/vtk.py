@@ -133,13 +133,14 @@ def write_vtu(path: Path, beam, u, G_q=None, core_data=None, cell_data=None, poi
     return Path(path)
 
 
-def write_plane2d_vtu(path: Path, model, u) -> Path:
+def write_plane2d_vtu(path: Path, model, u, cell_data=None) -> Path:
     """One ``.vtu`` of a ``plane2d`` model (``beamdamp.plane2d.model.Plane2D``): its own mesh, one
     9-node ``quad9`` cell per element at the scalar dofs (``basis.doflocs``, at (x, 0, z)), point
     data ``displacement`` (u, 0, w) in m (``displacement_imag`` for complex shapes), cell data
     ``layer`` (0 bottom, 1 core, 2 top) and, per element (``Plane2D.cell_fields``, real parts),
     ``stress_xx``, ``stress_zz``, ``stress_xz`` and ``mean_stress`` p (Pa, compression positive),
-    ``dissipation_density`` (J/m^3 per cycle of the written amplitude)."""
+    ``dissipation_density`` (J/m^3 per cycle of the written amplitude). ``cell_data`` {name: (n_el,)}
+    adds fields or replaces these (a granular core's own, ``GranularCore2D.cell_fields``)."""
     import meshio
 
     x, z = model.basis.doflocs
@@ -156,6 +157,8 @@ def write_plane2d_vtu(path: Path, model, u) -> Path:
     for name, values in (("stress_xx", fields["stress"][:, 0]), ("stress_zz", fields["stress"][:, 1]),
                          ("stress_xz", fields["stress"][:, 2]), ("mean_stress", fields["mean_stress"])):
         cells_out[name] = [np.ascontiguousarray(values.real)]
+    for name, values in (cell_data or {}).items():
+        cells_out[name] = [np.ascontiguousarray(np.real(values))]
     meshio.write(str(path), meshio.Mesh(points, [("quad9", cells)], point_data=points_out, cell_data=cells_out))
     return Path(path)
 

@@ -53,6 +53,10 @@ import scipy.sparse.linalg as sla
 from beamdamp.plane2d.exact import lame_from_bulk
 
 
+# relative distance of the factorised shift below the current eigenvalue estimate
+SHIFT = 0.01
+
+
 def equivalent_shear_strain(e_xx, e_yy, e_zz, gamma_xz) -> np.ndarray:
     """gamma_eq = sqrt(2 e : conj(e)) of the strain amplitudes (complex allowed; gamma_xz the
     engineering shear strain), e the deviator of eps = diag(e_xx, e_yy, e_zz) + gamma_xz/2 (xz):
@@ -225,6 +229,12 @@ class GranularCore2D:
         return complex(num / (phi @ (self.M @ phi)))
 
     # ------------------------------------------------------------------- curves
+    def _reference(self, phi, mode: int) -> complex:
+        w = self.model.peak_deflection(phi)[1]
+        if abs(w) == 0.0:
+            raise ValueError(f"mode {mode} has no transverse deflection; amplitudes cannot be defined")
+        return w
+
     def strain_amplitudes(self, shapes, amplitudes) -> np.ndarray:
         """(n_shapes, n_amp) largest gamma_eq of each shape (columns, free dofs) scaled to each
         amplitude A (m, ``Plane2D.peak_deflection``), at the small-amplitude moduli."""
@@ -251,13 +261,14 @@ class GranularCore2D:
             out.append(rows)
         return out
 
-    def amplitude_curves(self, amplitudes, modes=(1,), start=None, tol: float = 1e-9, max_iter: int = 200,
-                         slow: float = 0.3) -> list[list[dict]]:
+    def amplitude_curves(self, amplitudes, modes=(1,), start=None, tol: float = 1e-9, shape_tol: float = 1e-7,
+                         max_iter: int = 200, slow: float = 0.5) -> list[list[dict]]:
         """Equivalent-linear backbone and damping curves of ``modes`` (1-based elastic modes) at
         each amplitude (m), in the order of ``amplitudes`` (swept in increasing order, each
         continued from the previous solution). ``start``: the small-amplitude ``Modes`` (G_T
-        core). A pass whose change of lambda fell by less than the factor ``slow`` since the
-        previous pass refactorises. Returns per mode [{amplitude, frequency_hz, loss_factor,
+        core). Converged when lambda changes by less than ``tol`` (relative) and the correction
+        F^-1 r of the shape by less than ``shape_tol`` (relative 2-norm) in one pass; a pass whose shape
+        change fell by less than the factor ``slow`` since the previous pass refactorises. Returns per mode [{amplitude, frequency_hz, loss_factor,
         gamma_max, pressure_amplitude_max, iterations, factorisations}]; ValueError when an
         iteration does not converge in ``max_iter`` passes. ``self.timings`` gains the CPU
         seconds of the parts (``curves_*``).
@@ -279,15 +290,13 @@ class GranularCore2D:
             phi = start.vectors[:, m - 1].astype(complex)
             lam = complex(start.eigenvalues[m - 1])
             G_q, lu, sigma, moduli_f = None, None, None, None
+            w_ref = self._reference(phi, m)
             rows = [None] * A.size
             for k in np.argsort(A):
                 amp = A[k]
-                n_fact, dlam_old, small_old = 0, None, False
+                n_fact, d_old, refactor = 0, None, False
                 for it in range(1, max_iter + 1):
                     c0 = time.process_time()
-                    w_ref = self.model.peak_deflection(phi)[1]
-                    if abs(w_ref) == 0.0:
-                        raise ValueError(f"mode {m} has no transverse deflection; amplitudes cannot be defined")
                     pm = self.point_moduli(phi * (amp / w_ref), G_q)
                     G_q = pm["G"]
                     c1 = time.process_time()
@@ -295,20 +304,17 @@ class GranularCore2D:
                     c2 = time.process_time()
                     cpu["moduli"] += c1 - c0
                     cpu["rayleigh"] += c2 - c1
-                    dlam = abs(lam - lam_old)
-                    small = it > 1 and dlam <= tol * abs(lam)
-                    if small and small_old:          # two passes in a row: not a turning point of the iteration
-                        break
-                    small_old = small
-                    if lu is None or (dlam_old is not None and dlam > slow * dlam_old):
-                        # shift at the previous estimate, never at the Rayleigh quotient itself
-                        sigma = lam_old if lam_old != lam else lam * (1 - 1e-9)
+                    if lu is None or refactor:
+                        # shift 1 % below the estimate: the eigen-part converges by ~0.01/(gap to the next
+                        # mode) per pass, and the correction x - phi = (lam - lam*)/(lam* - sigma) phi at a
+                        # fixed K vanishes with the Rayleigh quotient's error (a shift at lam itself would
+                        # leave round-off of lam divided by ~0)
+                        sigma = lam - SHIFT * abs(lam)
                         data = self._data(pm["lam"], G_q, sigma)
                         lu = sla.splu(sp.csc_matrix((data, self._indices, self._indptr), shape=(n, n)),
                                       permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,   # symmetric: CSR = CSC
                                       options={"SymmetricMode": True})
                         moduli_f, n_fact = (pm["lam"], G_q), n_fact + 1
-                    dlam_old = dlam
                     c3 = time.process_time()
                     cpu["factorisation"] += c3 - c2
                     # residual inverse iteration phi - F^-1 (K - lam M) phi, F = K_f - sigma M, written as
@@ -316,8 +322,21 @@ class GranularCore2D:
                     # (K - K_f) phi from the point values' change (no assembly)
                     x = lu.solve((lam - sigma) * (M @ phi)
                                  - self.core_product(pm["lam"] - moduli_f[0], G_q - moduli_f[1], phi))
+                    # x - phi = -F^-1 r: zero at an eigenpair of K(G*(phi)). Its part along phi carries
+                    # the solve's round-off (F is nearly singular there, ~1e-6), so the shape change d is
+                    # measured without it, and c = 1 asked only loosely: it tells a genuine fixed point
+                    # from the spurious ones x = c phi, c far from 1, of a factor whose K_f is far from K
+                    # (where phi^T F phi = 0; lambda alone is stationary in the shape's error too)
+                    c = np.vdot(phi, x) / np.vdot(phi, phi)
+                    d = np.linalg.norm(x - c * phi) / np.linalg.norm(c * phi)
                     phi = x / np.sqrt(abs(x @ (M @ x)))
+                    w_ref = self._reference(phi, m)
                     cpu["solve"] += time.process_time() - c3
+                    genuine = abs(c - 1) <= 1e-3
+                    if d <= shape_tol and abs(lam - lam_old) <= tol * abs(lam) and genuine:
+                        break
+                    refactor = (d_old is not None and d > slow * d_old) or (d <= shape_tol and not genuine)
+                    d_old = d
                 else:
                     raise ValueError(f"analysis.amplitudes: the equivalent-linear iteration for mode {m} at amplitude "
                                      f"{amp:g} m did not converge in {max_iter} passes; use fewer or smaller "
@@ -369,3 +388,39 @@ def _row(amp, lam, pm, iterations, factorisations=0) -> dict:
             "loss_factor": float(lam.imag / lam.real), "gamma_max": float(pm["gamma_eq"].max()),
             "pressure_amplitude_max": float(pm["dp"].max()), "iterations": int(iterations),
             "factorisations": int(factorisations)}
+
+
+def granular_core(scene, model) -> GranularCore2D:
+    """The ``GranularCore2D`` of a scene's ``plane2d`` model: its core law, the bulk modulus of
+    ``beamdamp.plane2d.scene.core_bulk_modulus`` and ``model.pressure_coupling``."""
+    from beamdamp.plane2d.scene import core_bulk_modulus
+
+    return GranularCore2D(model, scene.core.law, core_bulk_modulus(scene),
+                          pressure_coupling=bool(scene.model.get("pressure_coupling", False)))
+
+
+def write_amplitude_series(outdir, core: GranularCore2D, curves: dict) -> list:
+    """``outdir/amplitudes/mode_MM_AA.vtu`` for every mode and amplitude of the equivalent-linear
+    ``curves`` ({mode: rows with "shape"}, the converged shape scaled to the amplitude, m) and
+    ``outdir/amplitudes.pvd`` (timestep: the amplitude, m): the 2D mesh displaced by that shape,
+    the model's fields, and the granular core's (``GranularCore2D.cell_fields``: gamma_eq,
+    pressure amplitude and minimum, G', G'', dissipation density per cycle), its stresses from
+    the point moduli."""
+    from pathlib import Path
+
+    from beamdamp.output.vtk import write_plane2d_vtu
+    from constitutive.files import write_pvd
+
+    folder = Path(outdir) / "amplitudes"
+    folder.mkdir(parents=True, exist_ok=True)
+    files, entries = [], []
+    for m, rows in curves.items():
+        for j, r in enumerate(rows):
+            if "shape" not in r:
+                continue
+            label = f"mode_{m:02d}_{j + 1:02d}"
+            files.append(write_plane2d_vtu(folder / f"{label}.vtu", core.model, r["shape"],
+                                           cell_data=core.cell_fields(r["shape"])))
+            entries.append((float(r["amplitude"]), f"amplitudes/{label}.vtu"))
+    files.append(write_pvd(Path(outdir) / "amplitudes.pvd", entries))
+    return files

@@ -8,9 +8,12 @@ the exact strip on the lowest 10 modes of a thick and a thin sandwich, L = 0.2 m
 Layers (SI): faces isotropic elastic, G_f = E/2(1 + nu) from the face material's E and nu (nu =
 E/2G - 1 when it gives E and G); the core elastic or viscoelastic, G* = G(1 + i eta) (the law's
 ``complex_modulus(0)``) with a constant Poisson's ratio ``materials.NAME.nu`` (required here).
-Refused in one line: a granular (history-dependent) core, a core law other than elastic or
-viscoelastic, an analysis other than ``modal``, and the beam1d-only modal options ``mse`` and
-``amplitudes``.
+A granular (Dahl-family, amplitude-dependent) core: the law at its small-amplitude modulus G_T
+with the bulk modulus K (``materials.NAME.K``, Pa; for ``model = "granular"`` the effective-medium
+K_EMT by default) for the modes, nu = (3K - 2G_T)/2(3K + G_T), and with ``analysis.amplitudes``
+the equivalent-linear curves of ``beamdamp.plane2d.granular`` (``pressure_coupling`` = false: p =
+P0 at every point). Refused in one line: another core law, an analysis other than ``modal``, and
+the beam1d-only modal option ``mse``.
 
 Example (TOML)::
 
@@ -54,18 +57,38 @@ def _poisson(material, path: str, role: str) -> float:
     return float(nu)
 
 
+def core_bulk_modulus(scene) -> float:
+    """Bulk modulus K (Pa) of a granular core: ``materials.NAME.K``, else the effective-medium
+    K_EMT of a ``granular`` core's prediction; a ValueError naming the key otherwise."""
+    params = scene.core.params or {}
+    K = params.get("K")
+    if K is None:
+        K = (params.get("prediction") or {}).get("K_EMT")
+    if K is None:
+        raise ValueError(f"materials.{scene.layers['core'].material}.K is required by model.kind = \"plane2d\" for a "
+                         f"{scene.core.model!r} core (bulk modulus of the granular layer, Pa > 0)")
+    return float(K)
+
+
 def plane2d_layers(scene) -> list[Layer]:
     """[bottom, core, top] ``Layer`` of ``scene`` (module docstring for what each takes)."""
+    from beamdamp.nonlinear.fidelity import is_nonlinear
+    from beamdamp.nonlinear.transient import small_amplitude_modulus
+
     tables = {which: scene.raw.get("layers", {}).get(which, {}) for which in ("bottom", "core", "top")}
     core_path = _material_path(scene.layers, "core", tables)
-    if scene.core.model not in LINEAR_CORES:
-        raise ValueError(f"{core_path}: plane2d supports elastic and viscoelastic cores (model = "
-                         f"{scene.core.model!r}); granular cores: beam1d")
+    granular = is_nonlinear(scene.core.law)
+    if scene.core.model not in LINEAR_CORES and not granular:
+        raise ValueError(f"{core_path}: plane2d supports elastic, viscoelastic and granular (Dahl-family) cores "
+                         f"(model = {scene.core.model!r})")
     layers = []
     for which in ("bottom", "core", "top"):
         material, path = scene.materials[scene.layers[which].material], _material_path(scene.layers, which, tables)
         h = scene.layers[which].thickness
-        if which == "core":
+        if which == "core" and granular:        # small-amplitude modulus G_T with the bulk modulus K
+            G, K = float(small_amplitude_modulus(scene.core.law, 1)[0]), core_bulk_modulus(scene)
+            layers.append(Layer(h, G, (3 * K - 2 * G) / (2 * (3 * K + G)), material.density))
+        elif which == "core":
             G = complex(scene.core.law.complex_modulus(0.0))
             layers.append(Layer(h, G if G.imag else G.real, _poisson(material, path, "core"), material.density))
         else:
@@ -81,9 +104,8 @@ def build_plane2d(scene) -> Plane2D:
     if analysis["type"] not in ANALYSES:
         raise ValueError(f"analysis.type = {analysis['type']!r}: model.kind = \"plane2d\" supports "
                          f"{', '.join(map(repr, ANALYSES))} for now; use beam1d")
-    for key in ("mse", "amplitudes"):
-        if analysis.get(key):
-            raise ValueError(f"analysis.{key}: beam1d only for now (plane2d gives the complex modes themselves)")
+    if analysis.get("mse"):
+        raise ValueError("analysis.mse: beam1d only for now (plane2d gives the complex modes themselves)")
     model = scene.model
     return Plane2D(length=scene.beam["length"], width=scene.beam["width"], layers=plane2d_layers(scene),
                    support=scene.beam["support"], plane=model["plane"], n_elements=model["elements"],
@@ -97,6 +119,8 @@ register_model(
         "elements": Key("int", DEFAULT_ELEMENTS, _elements_check, "biquadratic elements along the length"),
         "layer_elements": Key("any", DEFAULT_SCENE_LAYER_ELEMENTS, _layer_elements_check,
                               "elements through [bottom, core, top]"),
+        "pressure_coupling": Key("bool", False, doc="granular core: the law's pressure follows the local volumetric "
+                                 "strain, p = P0 - K tr eps (default false: p = P0)"),
     },
     build_plane2d,
     "plane x-z section, every layer meshed through its thickness (9-node quadrilaterals, scikit-fem)",

@@ -160,12 +160,16 @@ def test_core_without_nu_is_refused_naming_the_key():
     assert beamdamp.run(data)["model"]["kind"] == "beam1d"
 
 
-def test_granular_core_is_refused():
+def test_granular_core_without_amplitudes_gives_the_small_amplitude_modes():
+    """Issue 14 moved this from a refusal: a granular core in plane2d (G_T, nu from the effective-medium
+    K_EMT); its amplitude curves are tests/plane2d/test_granular.py's."""
     data = scene_dict(ROOT / "examples" / "granular_cantilever.toml")
-    data["model"] = {"kind": "plane2d"}
+    data["model"] = {"kind": "plane2d", "elements": 20, "layer_elements": [1, 2, 1]}
     data["analysis"] = {"type": "modal", "modes": 2}
-    message = refusal(data)
-    assert "plane2d supports elastic and viscoelastic cores" in message and "beam1d" in message
+    summary = beamdamp.run(data)
+    assert summary["model"]["kind"] == "plane2d"
+    assert summary["fidelity"]["choice"] == "linear"
+    assert [m["loss_factor"] for m in summary["modes"]] == [0.0, 0.0]
 
 
 @pytest.mark.parametrize("change, key", [

@@ -690,7 +690,8 @@ def summary_text(campaign: dict) -> str:
     return "\n".join(lines)
 
 
-def fit_material(campaign: dict, outdir, overwrite: bool = False, model: str = "auto") -> dict:
+def fit_material(campaign: dict, outdir, overwrite: bool = False, model: str = "auto",
+                 source: str = "beamdamp material from-grains") -> dict:
     """Fit the reduced law across amplitudes (constitutive.fit_amplitudes.fit_campaign, ``model``
     "auto" or a candidate it names) to the finished cases and write OUTDIR/material.toml and OUTDIR/plots/.
 
@@ -700,6 +701,8 @@ def fit_material(campaign: dict, outdir, overwrite: bool = False, model: str = "
     the target pressure; in a phi campaign by the mean prepared pressure of each phi (the seeds of
     one phi share a key). material.toml ``density`` = rho_grains x the packings' mean phi (kg/m^3).
     An existing material.toml is replaced only with ``overwrite`` (a resumed campaign).
+    ``source``: the command recorded in ``[provenance]``, with the fitting code's version
+    (``fit_version``; ``version`` is the campaign's, the code that ran the DEM).
     """
     try:
         from constitutive.fit import FitError
@@ -714,7 +717,7 @@ def fit_material(campaign: dict, outdir, overwrite: bool = False, model: str = "
     for case in done:
         if case.get("pressure") is None:
             keys.setdefault(case["phi_target"], []).append(case["P_prepared"])
-    from dem.protocol import SHEAR_DRIFT_WARN
+    from dem.protocol import SHEAR_DRIFT_WARN, _version
 
     loops, excluded = [], []
     for case in done:
@@ -735,7 +738,7 @@ def fit_material(campaign: dict, outdir, overwrite: bool = False, model: str = "
         return {"failed": f"{type(error).__name__}: {error}"}
     spec = campaign["spec"]
     phi = sum(c["phi"] for c in done) / len(done)
-    provenance = {"source": "beamdamp material from-grains", "campaign": str((outdir / "campaign.json").resolve()),
+    provenance = {"source": source, "fit_version": _version(), "campaign": str((outdir / "campaign.json").resolve()),
                   "spec": json.dumps(spec, sort_keys=True), "spec_hash": campaign["spec_hash"],
                   "version": campaign["version"], "cases": len(done), "cases_total": len(campaign["cases"]),
                   "phi_mean": phi, "excluded": excluded}

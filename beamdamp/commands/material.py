@@ -163,7 +163,8 @@ def fit_handler(args) -> int:
         print(f"beamdamp material fit: error: {Path(args.outdir) / 'material.toml'} exists (use --force to replace it)",
               file=sys.stderr)
         return 2
-    fit = fit_material(json.loads(path.read_text()), args.outdir, overwrite=True, model=args.model)
+    fit = fit_material(json.loads(path.read_text()), args.outdir, overwrite=True, model=args.model,
+                       source=f"beamdamp material fit (model {args.model})")
     return _print_fit(fit)
 
 

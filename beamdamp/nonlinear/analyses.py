@@ -144,6 +144,8 @@ def nonlinear_modal(scene, beam, outdir: Path) -> dict:
         curves = sa_curves(amplitudes, linear.vectors[:, [m - 1 for m in modes]])
     elif choice == "equivalent-linear":
         curves = el_curves(amplitudes, modes=modes, start=linear)
+        if beam.model_kind == "plane2d":
+            summary.setdefault("warnings", []).extend(core.curve_warnings(curves))
         # trade.json is keyed by the xi of the iterated (equivalent-linear) strain, not the
         # linear shape's (2.3x apart at 1 mm tip amplitude): look the expected error up there
         g_el = np.array([r["gamma_max"] for rows in curves for r in rows])

@@ -113,8 +113,8 @@ class GranularCore2D:
     per-point values, and the equivalent-linear curves (module docstring for the equations).
 
     ``law``: a law with ``complex_modulus(gamma_a)`` at its own pressure P (Pa) and ``G_T``;
-    ``pressure_coupling`` (bool): the law's pressure moves with the local volumetric strain
-    (p = P + dp, dp = -K tr eps) -- not available yet (ValueError).
+    ``pressure_coupling`` (bool): the law's pressure moves with the local volumetric strain,
+    p = P + dp, dp = -K tr eps, in the law's response ``constitutive.pressure`` (a Dahl law only).
 
     Example: ``GranularCore2D(model, DahlLaw(G_E=1e6, G_D=2e6, mu_D=0.2, P=3e4), 6e6)``."""
 
@@ -123,9 +123,9 @@ class GranularCore2D:
         K = float(bulk_modulus)
         if not (math.isfinite(K) and K > 0):
             raise ValueError(f"bulk modulus K must be > 0 Pa (got {bulk_modulus})")
-        if pressure_coupling:
-            raise ValueError("model.pressure_coupling = true: not available in plane2d yet (the law's response to "
-                             "an oscillating pressure is still missing); use false (p = P0 at every point)")
+        if pressure_coupling and not hasattr(law, "mu_D"):
+            raise ValueError("model.pressure_coupling = true needs a core law with a friction limit mu_D P (a Dahl "
+                             f"law: models dahl, granular, or a file holding one); got {type(law).__name__}")
         self.model, self.law, self.K = model, law, K
         self.pressure_coupling = bool(pressure_coupling)
         self.P0 = float(getattr(law, "P", float("nan")))
@@ -191,11 +191,30 @@ class GranularCore2D:
             lam3 = self.K - 2.0 * G_prev / 3.0
             e_yy = -lam3 * (s["e_xx"] + s["e_zz"]) / (lam3 + 2.0 * G_prev)
         gamma_eq = equivalent_shear_strain(s["e_xx"], e_yy, s["e_zz"], s["gamma_xz"])
-        G = np.asarray(self.law.complex_modulus(gamma_eq), dtype=complex)
-        G = np.broadcast_to(G, gamma_eq.shape)
         tr = s["e_xx"] + e_yy + s["e_zz"]
+        if self.pressure_coupling:
+            G = self._coupled_modulus(s["e_xx"], e_yy, s["e_zz"], s["gamma_xz"], gamma_eq, tr)
+        else:
+            G = np.broadcast_to(np.asarray(self.law.complex_modulus(gamma_eq), dtype=complex), gamma_eq.shape)
         return {"gamma_eq": gamma_eq, "G": G, "lam": lame_from_bulk(self.K, G, plane), "trace": tr,
                 "dp": self.K * np.abs(tr), **s, "e_yy": e_yy}
+
+    def _coupled_modulus(self, e_xx, e_yy, e_zz, gamma_xz, gamma_eq, tr) -> np.ndarray:
+        """The law's G* at (gamma_eq, p = P0 + dp): ``constitutive.pressure.pressure_complex_modulus``
+        with dp_m = K |tr eps| and the phase of dp = -K tr eps relative to the deviator's. The deviator
+        of a proportional path is e0 e^(i alpha): its unconjugated e:e = |e0|^2 e^(2 i alpha) gives
+        alpha (modulo pi, which G* does not see); the law's gamma = gamma_m sin(theta) is then
+        cos(wt + alpha), and dp = |dp| cos(wt + beta) = |dp| sin(theta + beta - alpha). Points with
+        dp_m < 1e-4 P0 keep the uncoupled closed form (G* moves by ~1e-9 there: second order)."""
+        from constitutive.pressure import pressure_complex_modulus
+
+        m = tr / 3.0
+        ee = (e_xx - m) ** 2 + (e_yy - m) ** 2 + (e_zz - m) ** 2 + 0.5 * gamma_xz ** 2
+        dp = -self.K * tr
+        dp_m = np.abs(dp)
+        phase = np.angle(dp) - 0.5 * np.angle(ee)
+        dp_m = np.where(dp_m < 1e-4 * self.P0, 0.0, dp_m)
+        return np.asarray(pressure_complex_modulus(self.law, gamma_eq, dp_m, phase), dtype=complex)
 
     # ------------------------------------------------------------------ matrices
     def _data(self, lam_q, G_q, sigma: complex = 0.0) -> np.ndarray:
@@ -345,6 +364,23 @@ class GranularCore2D:
                 rows[k]["shape"] = phi * (amp / w_ref)
             out.append(rows)
         self.timings.update({f"curves_{k}_cpu_s": v for k, v in cpu.items()})
+        return out
+
+    def curve_warnings(self, curves) -> list[str]:
+        """Summary warnings of ``curves`` (rows of ``amplitude_curves``): where the core's pressure
+        oscillation K |tr eps| reaches the static pressure P0 (with ``pressure_coupling`` the point
+        unjams in part of the cycle: no friction limit there, finite answers; without it the
+        constant-pressure law ignores a swing of that size)."""
+        out = []
+        for m, rows in enumerate(curves, start=1):
+            hit = [r for r in rows if r.get("pressure_amplitude_max", 0.0) >= self.P0]
+            if hit:
+                r = min(hit, key=lambda r: r["amplitude"])
+                what = ("the core unjams (p <= 0) in part of the cycle there: the friction limit vanishes (finite "
+                        "answers)" if self.pressure_coupling else
+                        "model.pressure_coupling = false holds p = P0: the law does not see this swing")
+                out.append(f"mode {m}: from amplitude {r['amplitude']:g} m the core's pressure oscillation "
+                           f"K |tr eps| reaches {r['pressure_amplitude_max']:.3g} Pa >= P0 = {self.P0:.3g} Pa; {what}")
         return out
 
     def cell_fields(self, u: np.ndarray, G_q=None) -> dict[str, np.ndarray]:

@@ -142,9 +142,6 @@ def test_thin_core_agrees_with_beam1d_on_the_example_cantilever():
 def test_scene_refusals_name_the_key():
     import beamdamp
 
-    raw = _example("plane2d", [1e-4], modes=1, elements=10, layer_elements=[1, 2, 1], pressure_coupling=True)
-    with pytest.raises(ValueError, match="pressure_coupling"):
-        beamdamp.run(raw)
     raw = _example("plane2d", [1e-4], modes=1, elements=10, layer_elements=[1, 2, 1])
     raw["materials"]["glass-beads"] = {"model": "dahl", "G_E": 6e6, "G_D": 14e6, "mu_D": 0.15, "P": 3e4,
                                        "density": 1500}
@@ -153,3 +150,31 @@ def test_scene_refusals_name_the_key():
     raw["materials"]["glass-beads"]["K"] = 45e6
     summary = beamdamp.run(raw)
     assert summary["modes"][0]["curve"][0]["loss_factor"] > 0
+
+
+def _coupled_run(coupling, P, amplitudes):
+    import beamdamp
+
+    raw = _example("plane2d", amplitudes, modes=1, elements=12, layer_elements=[1, 2, 1], pressure_coupling=coupling)
+    raw["materials"]["glass-beads"] = {"model": "dahl", "G_E": 6e6, "G_D": 14e6, "mu_D": 0.15, "P": P,
+                                       "density": 1500, "K": 45e6}
+    return beamdamp.run(raw)
+
+
+@pytest.mark.slow
+def test_pressure_coupling_moves_the_loss_factor_at_second_order():
+    """dp = -K tr eps in phase with the strain moves G* only at second order in dp/P (the loop under
+    -dp is the point reflection of the loop under dp: constitutive.pressure)."""
+    off, on = _coupled_run(False, 3e4, [1e-5, 1e-3]), _coupled_run(True, 3e4, [1e-5, 1e-3])
+    eta = lambda s, k: s["modes"][0]["curve"][k]["loss_factor"]          # noqa: E731
+    # 1e-5 m: dp/P ~ 1e-3, a change ~1e-6
+    assert eta(on, 0) == pytest.approx(eta(off, 0), rel=1e-5)
+    assert eta(on, 1) != eta(off, 1)
+
+
+def test_pressure_reaching_zero_unjams_with_a_warning_and_finite_answers():
+    """Where K |tr eps| reaches P0 the point unjams in part of the cycle (no friction limit there)."""
+    low = _coupled_run(True, 1e3, [1e-3])
+    assert any("unjams" in w for w in low["warnings"])
+    r = low["modes"][0]["curve"][0]
+    assert math.isfinite(r["loss_factor"]) and r["loss_factor"] > 0 and math.isfinite(r["frequency_hz"])

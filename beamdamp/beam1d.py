@@ -225,6 +225,14 @@ class SlopeOf(Element):
         return (DiscreteField(slope(self.elem.gbasis(mapping, X, i, tind=tind)[0])),)
 
 
+class CurvatureOf(SlopeOf):
+    """The second x-derivative of a 1D element (a Hermite one: C1, with a Hessian) as an element of
+    its own, for ``Basis.probes`` of f''(x), as ``SlopeOf`` for f'(x)."""
+
+    def gbasis(self, mapping, X, i, tind=None):
+        return (DiscreteField(curvature(self.elem.gbasis(mapping, X, i, tind=tind)[0])),)
+
+
 @dataclass(repr=False)
 class SortedMeshLine(MeshLine1):
     """``MeshLine`` on increasing nodes x_0 < ... < x_n, element e = [x_e, x_e+1], whose element
@@ -481,14 +489,16 @@ class Beam1D:
         return full
 
     def _probes(self, field: str, x: np.ndarray, derivative: int) -> sp.coo_matrix:
-        """(len(x), N_field): ``field`` (or its slope) at points x on its own basis's dofs."""
+        """(len(x), N_field): ``field`` (or its slope; for derivative 2 its curvature, w only) at points
+        x on its own basis's dofs."""
         elem = self.bases[field].elem
         if derivative == 0:
             return self.bases[field].probes(x.reshape(1, -1)).tocoo()
-        if elem not in self._slope_bases:
-            self._slope_bases[elem] = Basis(self.mesh, SlopeOf(elem), intorder=1, dofs=self.bases[field].dofs,
-                                            disable_doflocs=True)
-        return self._slope_bases[elem].probes(x.reshape(1, -1)).tocoo()
+        key = elem if derivative == 1 else (elem, derivative)
+        if key not in self._slope_bases:
+            self._slope_bases[key] = Basis(self.mesh, (SlopeOf if derivative == 1 else CurvatureOf)(elem), intorder=1,
+                                           dofs=self.bases[field].dofs, disable_doflocs=True)
+        return self._slope_bases[key].probes(x.reshape(1, -1)).tocoo()
 
     def _place(self, P: sp.coo_matrix, field: str) -> sp.csr_matrix:
         """(rows, n_total): a field's operator ``P`` with its columns at the field's global dofs."""
@@ -521,6 +531,20 @@ class Beam1D:
     def gamma_operator(self, x) -> sp.csr_matrix:
         """Sparse (len(x), n): core shear strain gamma = (u_t - u_b)/h_c + (d/h_c) w' at points x."""
         return self._shear_strain_operator(self._points(x))[:, self.free_dofs].tocsr()
+
+    def core_axial_strain_operators(self, x=None) -> tuple[sp.csr_matrix, sp.csr_matrix]:
+        """Sparse (len(x), n) maps to the core's axial strain at its bottom and top surfaces,
+
+            eps_1 = u_b' - (h_b/2) w'',     eps_2 = u_t' + (h_t/2) w''      (-),
+
+        the x-derivatives of ``core_surfaces`` (the core's axial displacement is linear through its
+        thickness between them). Default x: the core points ``x_core``.
+        Example: ``e1, e2 = beam.core_axial_strain_operators(); e1 @ phi``."""
+        x = self.x_core if x is None else self._points(x)
+        curv = self._probe("w", x, 2)
+        e1 = self._probe("u_b", x, 1) - 0.5 * self.h_bottom * curv
+        e2 = self._probe("u_t", x, 1) + 0.5 * self.h_top * curv
+        return e1[:, self.free_dofs].tocsr(), e2[:, self.free_dofs].tocsr()
 
     def deflection_operator(self, x) -> sp.csr_matrix:
         """Sparse (len(x), n): transverse deflection w (m) at points x (m)."""

@@ -480,6 +480,12 @@ register_model(
     {
         "elements": Key("int", 80, _elements_check, "number of beam elements along the length"),
         "rotary_inertia": Key("bool", False, doc="include the faces' rotary inertia"),
+        "plane": Key("str", "stress", one_of("stress", "strain"),
+                     "stress (narrow beam, sigma_yy = 0) | strain (wide plate, eps_yy = 0): the core's lateral "
+                     "condition for a pressure-coupled core (docs/theory-law.md, Sec. 12)"),
+        "pressure_coupling": Key("bool", False, doc="granular (Dahl-law) core: the friction limit at the core's "
+                                 "local mean stress P0 - K_1 eps_xx, moved by the faces' axial strain "
+                                 "(equivalent-linear modal curves; K: materials.NAME.K or K_EMT)"),
         "fidelity": Key("str", "auto", one_of(*FIDELITIES),
                         "auto | linear | equivalent-linear | transient (nonlinear cores; beamdamp.nonlinear."
                         "fidelity, docs/granular-core.md)"),

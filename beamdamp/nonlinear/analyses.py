@@ -31,6 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from beamdamp.analyses.modal import linear_modal
+from beamdamp.nonlinear import pressure_coupling
 from beamdamp.scene import MODELS, Key, at_least, positive, register_analysis, scene_from_dict
 from beamdamp.materials import describe_law
 from beamdamp.nonlinear.fidelity import choose, expected_equivalent_linear_error, is_nonlinear
@@ -117,6 +118,7 @@ def nonlinear_modal(scene, beam, outdir: Path) -> dict:
             "expected_error": {"source": "exact in the limit of a vanishing amplitude"}}
         return summary
     n_modes = scene.analysis["modes"]
+    coupling = None
     if beam.model_kind == "plane2d":     # its own core: the continuum law at the core points
         from beamdamp.plane2d.granular import granular_core
 
@@ -124,9 +126,11 @@ def nonlinear_modal(scene, beam, outdir: Path) -> dict:
         strains, el_curves, sa_curves = core.strain_amplitudes, core.amplitude_curves, core.small_amplitude_curves
     else:
         core = CoreBeam(beam, law)
+        coupling = pressure_coupling.from_scene(scene)
+        modulus = None if coupling is None else coupling.modulus(core)
         strains = lambda shapes, amps: core_strain_amplitudes(core, shapes, amps)       # noqa: E731
-        el_curves = lambda amps, **kw: amplitude_curves(core, amps, **kw)                # noqa: E731
-        sa_curves = lambda amps, shapes: small_amplitude_curves(core, amps, shapes)      # noqa: E731
+        el_curves = lambda amps, **kw: amplitude_curves(core, amps, modulus=modulus, **kw)            # noqa: E731
+        sa_curves = lambda amps, shapes: small_amplitude_curves(core, amps, shapes, modulus=modulus)  # noqa: E731
     linear = solve_modes(beam, small_amplitude_modulus(law, core.w.size), n_modes)
     # an axial mode has no transverse amplitude: its curve is left empty (a deflection of ~0 would
     # scale it to absurd strains)
@@ -137,6 +141,9 @@ def nonlinear_modal(scene, beam, outdir: Path) -> dict:
     gamma = strains(linear.vectors.real[:, [m - 1 for m in modes]], amplitudes)
     decision = choose(law, gamma.ravel(), "modal", scene.model.get("fidelity", "auto"))
     choice = decision["choice"]
+    if coupling is not None and choice in ("linear", "transient"):
+        raise ValueError(f"{coupling.key}: model.fidelity = \"{choice}\" has no pressure coupling (it is in the "
+                         "equivalent-linear and small-amplitude models); use \"auto\" or \"equivalent-linear\"")
     if choice == "linear":
         curves = [[{"amplitude": a, "frequency_hz": float(linear.frequency_hz[m - 1]), "loss_factor": 0.0}
                    for a in amplitudes] for m in modes]
@@ -164,7 +171,9 @@ def nonlinear_modal(scene, beam, outdir: Path) -> dict:
         if i + 1 not in by_mode:
             entry["curve_note"] = "axial mode: no transverse amplitude, no amplitude curve"
         entry["curve"] = [{k: r[k] for k in ("amplitude", "frequency_hz", "loss_factor")} | (
-            {"gamma_max": r["gamma_max"]} if "gamma_max" in r else {}) for r in curves[i]]
+            {"gamma_max": r["gamma_max"]} if "gamma_max" in r else {}) | (
+            {"pressure_amplitude_max": r["pressure_amplitude_max"]} if "pressure_amplitude_max" in r else {})
+            for r in curves[i]]
         if entry["curve"]:
             top = max(entry["curve"], key=lambda r: r["loss_factor"])
             entry["peak_loss_factor"] = {k: top[k] for k in ("loss_factor", "amplitude", "frequency_hz")} | {
@@ -176,6 +185,11 @@ def nonlinear_modal(scene, beam, outdir: Path) -> dict:
     if beam.deflection_warnings(amplitudes):
         summary.setdefault("warnings", []).extend(beam.deflection_warnings(amplitudes))
     summary["fidelity"] = decision
+    if beam.model_kind == "beam1d":
+        summary["pressure_coupling"] = pressure_coupling.summary(coupling, law, by_mode)
+        coupling_warnings = summary["pressure_coupling"].pop("warnings", [])
+        if coupling_warnings:
+            summary.setdefault("warnings", []).extend(coupling_warnings)
     summary["law"] = describe_law(law)
     summary["core_material"] = {k: v for k, v in scene.core.params.items() if isinstance(v, (int, float, str, dict))}
     files = list(summary.get("files", []))
@@ -236,6 +250,7 @@ def equivalent_linear_frf(core, f_hz, load, out_op, force: float, tol: float = 1
 def nonlinear_frf(scene, beam, outdir: Path) -> dict:
     """``frf`` of a hysteretic core: the equivalent-linear receptance at the force ``force`` (N),
     its half-power peaks and the ``transient_check`` comparisons (module docstring)."""
+    pressure_coupling.refuse(scene, "frf")
     p = scene.analysis
     law = scene.core.law
     if p.get("force") is None:
@@ -339,6 +354,7 @@ def best_value(values, eta) -> float:
 
 def run_sweep(scene, beam, outdir: Path) -> dict:
     """``sweep``: loss factor of ``mode`` at ``target_amplitude`` versus a scene parameter."""
+    pressure_coupling.refuse(scene, "sweep")
     from beamdamp.nonlinear.core import CoreBeam
     from beamdamp.nonlinear.equivalent_linear import amplitude_curves
 

@@ -52,12 +52,15 @@ def _rayleigh(core, G_q, phi):
 
 
 def amplitude_curves(core, amplitudes, modes=(1,), n_modes: int | None = None, tol: float = 1e-9,
-                     max_iter: int = 200, start=None) -> list[list[dict]]:
+                     max_iter: int = 200, start=None, modulus=None) -> list[list[dict]]:
     """Equivalent-linear backbone and damping curves (module docstring) for the given ``modes``
     (1-based elastic-mode indices as in the ``modal`` analysis) at each amplitude (m).
 
     ``core`` is a ``CoreBeam`` (its law's ``complex_modulus``); ``start`` optional precomputed
     linear ``Modes`` (beamdamp.analyses.modal.solve_modes) at the small-amplitude modulus.
+    ``modulus`` optional ``(phi_a, gamma_a) -> (G_q, info)``: the core points' complex modulus of the
+    scaled shape phi_a instead of the law's ``complex_modulus(gamma_a)`` (the pressure-coupled core,
+    ``beamdamp.nonlinear.pressure_coupling``); its ``info`` entries join the rows.
     Returns, per mode, a list of {amplitude, frequency_hz, loss_factor, gamma_max, iterations}
     in the order of ``amplitudes``; raises ValueError for a non-positive amplitude or an iteration
     that does not converge.
@@ -92,7 +95,11 @@ def amplitude_curves(core, amplitudes, modes=(1,), n_modes: int | None = None, t
                     raise ValueError(f"mode {m} has no transverse deflection; amplitudes cannot be defined")
                 phi_a = phi * (amp / w_ref)
                 gamma_a = np.abs(B @ phi_a)
-                G_q = np.asarray(law.complex_modulus(gamma_a), dtype=complex)
+                info = {}
+                if modulus is None:
+                    G_q = np.asarray(law.complex_modulus(gamma_a), dtype=complex)
+                else:
+                    G_q, info = modulus(phi_a, gamma_a)
                 lam_old = lam
                 x = shift_solve(core, G_q, lam, M @ phi_a)
                 phi = x / math.sqrt(abs(x @ (M @ x)))
@@ -107,12 +114,12 @@ def amplitude_curves(core, amplitudes, modes=(1,), n_modes: int | None = None, t
             rows[k] = {"amplitude": float(amp),
                        "frequency_hz": float(math.sqrt(max(lam.real, 0.0)) / (2 * math.pi)),
                        "loss_factor": float(lam.imag / lam.real),
-                       "gamma_max": float(gamma_a.max()), "iterations": it}
+                       "gamma_max": float(gamma_a.max()), "iterations": it, **info}
         out.append(rows)
     return out
 
 
-def small_amplitude_curves(core, amplitudes, shapes) -> list[list[dict]]:
+def small_amplitude_curves(core, amplitudes, shapes, modulus=None) -> list[list[dict]]:
     """First-order (small-amplitude) curves of the G_T mode shapes ``shapes`` ((n, k) columns,
     e.g. ``Modes.vectors`` of solve_modes at G_T): each shape phi scaled to amplitude A (``beam.peak_deflection``), the law's first-harmonic
     modulus G*_q = G*(|B phi|_q A) per core point, and
@@ -122,6 +129,7 @@ def small_amplitude_curves(core, amplitudes, shapes) -> list[list[dict]]:
     frequency_hz = sqrt(Re lambda)/2 pi, loss_factor = Im lambda / Re lambda: one pass of the
     equivalent-linear iteration without the shape update, exact to first order in
     |G*/G_T - 1| (the loss factor grows like gamma_a for a Dahl core, never 0).  No eigensolve.
+    ``modulus``: as for ``amplitude_curves`` (its info entries join the rows).
     Returns, per mode, [{amplitude, frequency_hz, loss_factor, gamma_max}].
 
     Example: ``small_amplitude_curves(core, [1e-7, 1e-6], solve_modes(beam, law.G_T, 2).vectors)``.
@@ -136,10 +144,15 @@ def small_amplitude_curves(core, amplitudes, shapes) -> list[list[dict]]:
         strain = np.abs(core.strain_operator @ phi)
         rows = []
         for amp in A:
-            G_q = np.asarray(law.complex_modulus(strain * amp), dtype=complex)
+            info = {}
+            if modulus is None:
+                G_q = np.asarray(law.complex_modulus(strain * amp), dtype=complex)
+            else:
+                G_q, info = modulus((phi * amp).astype(complex), strain * amp)
             lam = _rayleigh(core, G_q, phi.astype(complex))
             rows.append({"amplitude": float(amp),
                          "frequency_hz": float(math.sqrt(max(lam.real, 0.0)) / (2 * math.pi)),
-                         "loss_factor": float(lam.imag / lam.real), "gamma_max": float(strain.max() * amp)})
+                         "loss_factor": float(lam.imag / lam.real), "gamma_max": float(strain.max() * amp),
+                         **info})
         out.append(rows)
     return out

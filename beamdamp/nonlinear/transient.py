@@ -492,6 +492,9 @@ def run_transient(scene, beam, outdir: Path) -> dict:
     from beamdamp.nonlinear.core import CoreBeam
     from beamdamp.nonlinear.recorders import Checkpoint, ProgressBar, TransientCsv, VtkFrames
 
+    from beamdamp.nonlinear.pressure_coupling import refuse
+
+    refuse(scene, "transient")
     p = scene.analysis
     exc = check_excitation(p["excitation"])
     law = scene.core.law

@@ -57,15 +57,15 @@ def _poisson(material, path: str, role: str) -> float:
     return float(nu)
 
 
-def core_bulk_modulus(scene) -> float:
+def core_bulk_modulus(scene, required_by: str = 'model.kind = "plane2d"') -> float:
     """Bulk modulus K (Pa) of a granular core: ``materials.NAME.K``, else the effective-medium
-    K_EMT of a ``granular`` core's prediction; a ValueError naming the key otherwise."""
+    K_EMT of a ``granular`` core's prediction; a ValueError naming the key (and ``required_by``) otherwise."""
     params = scene.core.params or {}
     K = params.get("K")
     if K is None:
         K = (params.get("prediction") or {}).get("K_EMT")
     if K is None:
-        raise ValueError(f"materials.{scene.layers['core'].material}.K is required by model.kind = \"plane2d\" for a "
+        raise ValueError(f"materials.{scene.layers['core'].material}.K is required by {required_by} for a "
                          f"{scene.core.model!r} core (bulk modulus of the granular layer, Pa > 0)")
     return float(K)
 

@@ -51,9 +51,10 @@ def main(argv=None):
                                       modulus=None if coupling is None else coupling.modulus(core))
         cost[name] = time.perf_counter() - t0
     conv = {}
-    for n in (2, 4, 6, 12):
-        r = amplitude_curves(core, [1e-3], modes=[1, 2], modulus=PressureCoupling(K, "K_EMT", "stress", n).modulus(core))
-        conv[n] = [(m[0]["frequency_hz"], m[0]["loss_factor"]) for m in r]
+    for n, panels in ((3, 16), (2, 16), (6, 16), (3, 64)):
+        r = amplitude_curves(core, [1e-3], modes=[1, 2], modulus=PressureCoupling(
+            K, "K_EMT", "stress", n, panels).modulus(core))
+        conv[f"{n} points, {panels} panels"] = [(m[0]["frequency_hz"], m[0]["loss_factor"]) for m in r]
 
     base = runs["uncoupled"]
     print(f"law: G_T = {law.G_T:.4g} Pa, mu_D P = {law.threshold:.4g} Pa, K_EMT = {K:.4g} Pa, "
@@ -76,8 +77,8 @@ def main(argv=None):
                   f"{row['narrow']['dp_over_P']:.2f} | {n['frequency_hz'] / b['frequency_hz'] - 1:+.2%} | "
                   f"{n['loss_factor'] / b['loss_factor'] - 1:+.1%} | {row['wide']['dp_over_P']:.2f} | "
                   f"{w['frequency_hz'] / b['frequency_hz'] - 1:+.2%} | {w['loss_factor'] / b['loss_factor'] - 1:+.1%} |")
-    print("\nthickness points (narrow, 1 mm): " + ", ".join(
-        f"{n}: " + "; ".join(f"mode {j + 1} f {f:.4f} eta {e:.5f}" for j, (f, e) in enumerate(v)) for n, v in conv.items()))
+    print("\nthickness points and loop panels (narrow, 1 mm): " + ", ".join(
+        f"{n}: " + "; ".join(f"mode {j + 1} f {f:.5f} eta {e:.6f}" for j, (f, e) in enumerate(v)) for n, v in conv.items()))
     print("cost (s, this run, 2 modes x {} amplitudes): ".format(len(AMPLITUDES))
           + ", ".join(f"{k}: {v:.1f}" for k, v in cost.items()))
 
@@ -85,7 +86,7 @@ def main(argv=None):
     (out / "granular-core").mkdir(parents=True, exist_ok=True)
     (out / "granular-core" / "pressure_coupling.json").write_text(json.dumps(
         {"command": "python benchmarks/pressure_coupling_1d.py", "elements": args.elements, "K_EMT": K,
-         "rows": rows, "thickness_points": {str(n): v for n, v in conv.items()}, "cost_s": cost}, indent=1))
+         "rows": rows, "thickness_points": conv, "cost_s": cost}, indent=1))
 
     import matplotlib
 

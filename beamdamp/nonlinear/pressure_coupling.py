@@ -37,12 +37,18 @@ PLANES = {"stress": "narrow beam (sigma_yy = 0)", "strain": "wide plate (eps_yy 
 class PressureCoupling:
     """The model of the core's mean stress: bulk modulus ``K`` (Pa, >= 0) and where it comes from
     (``K_source``, words), the lateral assumption ``plane`` ("stress" | "strain"), ``thickness_points``
-    (Gauss points through the core for the thickness mean)."""
+    (Gauss points through the core for the thickness mean), ``n_panels`` (of the law's harmonic loop,
+    ``constitutive.pressure.harmonic_response``)."""
 
     K: float
     K_source: str
     plane: str = "stress"
-    thickness_points: int = 6
+    # G* is even in dp (docs/theory-law.md Sec. 12) and dp linear in zeta, so the change is
+    # ~ zeta^2 + zeta^4 + ...: 3 Gauss points integrate it to O(dp^6) (2, 4, 6 and 12 agreed to 5
+    # digits on the example, docs/granular-core.md)
+    thickness_points: int = 3
+    # steps of the harmonic loop (x 8 Gauss nodes per half cycle): 1e-3 of the coupling's own effect
+    n_panels: int = 16
     key: str = "pressure_coupling"     # the scene key that asked for it (for messages)
 
     def __post_init__(self):
@@ -50,8 +56,9 @@ class PressureCoupling:
             raise ValueError(f"K (bulk modulus, Pa) must be finite and >= 0 (got {self.K})")
         if self.plane not in PLANES:
             raise ValueError(f"plane must be one of {', '.join(PLANES)} (got {self.plane!r})")
-        if int(self.thickness_points) < 1:
-            raise ValueError(f"thickness_points must be >= 1 (got {self.thickness_points})")
+        if int(self.thickness_points) < 1 or int(self.n_panels) < 1:
+            raise ValueError(f"thickness_points and n_panels must be >= 1 (got {self.thickness_points}, "
+                             f"{self.n_panels})")
 
     def K_1(self, G: float) -> float:
         """dp / (-eps_xx) (Pa) with the core's shear modulus G (Pa): module docstring."""
@@ -63,7 +70,7 @@ class PressureCoupling:
         """summary.json ``pressure_coupling``: the model in numbers and words."""
         return {"enabled": True, "K": float(self.K), "K_source": self.K_source, "plane": self.plane,
                 "lateral": PLANES[self.plane], "K_1": self.K_1(law.G_T), "P0": float(law.P),
-                "thickness_points": int(self.thickness_points),
+                "thickness_points": int(self.thickness_points), "loop_panels": int(self.n_panels),
                 "model": "friction limit mu_D max(p, 0) at p = P0 - K_1 eps_xx(x, zeta), eps_xx linear through the "
                          "core between the faces' interface strains, eps_zz = 0; thickness mean of the law's "
                          "harmonic response (docs/theory-law.md, Sec. 12)"}
@@ -89,7 +96,7 @@ class PressureCoupling:
             phase = np.angle(dp_hat) - np.angle(g_hat)[:, None]
             G0 = np.asarray(law.complex_modulus(gamma_a), dtype=complex)
             G = pressure_complex_modulus(law, np.broadcast_to(np.asarray(gamma_a)[:, None], dp_m.shape), dp_m,
-                                         np.where(dp_m > 0, phase, 0.0))
+                                         np.where(dp_m > 0, phase, 0.0), n_panels=int(self.n_panels))
             # |eps_xx| is convex in zeta (linear in it): its largest value is at an interface
             dp_max = K_1 * float(np.maximum(np.abs(eps_1), np.abs(eps_2)).max(initial=0.0))
             # the mean as the uncoupled modulus plus the mean change: exactly G0 where dp = 0 throughout

@@ -74,7 +74,7 @@ def test_thickness_mean_of_the_law(core):
     phi = solve_modes(core.beam, LAW.G_T, 1).vectors[:, 0].astype(complex)
     phi *= 1e-3 / core.beam.peak_deflection(phi)[1]
     gamma = np.abs(core.strain_operator @ phi)
-    coupling = PressureCoupling(K_EMT, "test", "stress", thickness_points=8)
+    coupling = PressureCoupling(K_EMT, "test", "stress", thickness_points=8, n_panels=64)
     G_q, info = coupling.modulus(core)(phi, gamma)
     e1, e2 = core.beam.core_axial_strain_operators()
     q = int(np.argmax(gamma))

@@ -2,7 +2,7 @@
 
 Input: the permanent cycles of DEM runs (``AmplitudeLoop``: one run each, keyed by the campaign's
 target pressure, its strain amplitude gamma_m and seed; work-conjugate stress tau in Pa). At each
-pressure two candidate laws are fitted to all amplitudes at once:
+pressure three candidate laws are fitted to all amplitudes at once:
 
 - ``dahl``: the paper's reduced law tau = tau_D + G_E gamma, d tau_D/d gamma = G_D [1 - tau_D
   sign(gamma_dot)/(mu_D P)] (``DahlLaw``, n_D = 1), fitted to the stress samples of every loop
@@ -485,7 +485,7 @@ class CampaignFit:
     """A campaign's fitted law: per pressure the fits (``PressureFit``), across pressures the
     power laws p = a (P/P_ref)^b of the chosen model's parameters.
 
-    model: the chosen law ("dahl" | "masing"); reason: why; pressures: PressureFit per pressure
+    model: the chosen law ("dahl" | "masing" | "masing-split", or a forced variant); reason: why; pressures: PressureFit per pressure
     (ascending P); P_ref (Pa); power_laws: {name: {a, b, b_stderr}}; validity: gamma_min,
     gamma_max (measured amplitudes), pressure_min, pressure_max (Pa: the loops' mean measured
     pressures and their campaign keys);
@@ -624,7 +624,7 @@ def _json_safe(value):
 def fit_campaign(loops: list[AmplitudeLoop], model: str = "auto") -> CampaignFit:
     """Fit one law to the loops of all amplitudes, at every pressure of the campaign (module docstring).
 
-    ``model``: "auto" (the model rule), "dahl" or "masing". Raises ValueError for an empty list,
+    ``model``: "auto" (the model rule) or one of ``CAMPAIGN_MODELS``' candidates. Raises ValueError for an empty list,
     an unknown model, or unusable loops; FitError when a fit does not converge.
     Example: ``fit_campaign([AmplitudeLoop.from_run_folder(f) for f in folders]).summary()``
     """

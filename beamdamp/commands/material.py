@@ -82,6 +82,7 @@ examples:
   beamdamp material from-grains examples/glass_beads_30kPa.toml -o campaigns/glass
   beamdamp material from-grains examples/glass_beads_30kPa_quick.toml -o campaigns/quick --workers 2
   beamdamp material from-grains examples/glass_beads_30kPa.toml -o campaigns/glass --resume
+  beamdamp material fit campaigns/glass --force      (the fit again, no DEM; --model to force a law)
   beamdamp material from-grains examples/glass_beads_30kPa.toml -o /shared/glass --scheduler tcp://head:8786
 """
 

@@ -140,3 +140,24 @@ def test_compiled_run_in_chunks_repeats_the_uninterrupted_one_bit_for_bit(tmp_pa
                      point=3, recorders=rec) for rec in ((), (Checkpoint(tmp_path / "ck.npz", every=37),))]
     for key in ("w", "gamma_point", "tau_point", "dissipated", "elastic", "kinetic"):
         assert np.array_equal(runs[0][key], runs[1][key]), key
+
+
+def test_free_decay_with_the_elastic_branch_keeps_its_memory_and_balances_energy():
+    # the split law (b = 1 and the branch G_E(A)): its extra internal variable A travels through the
+    # compiled stepper; the recorded (gamma, tau) of a core point are the Masing rules on the
+    # generalised hyperbola plus G_E(max |gamma| so far) gamma, and the energy balance closes
+    from test_iwan import elastic_oracle, gh_interpolated
+
+    law = MasingLaw(G_max=30e6, gamma_r=1e-4, a=1.3, b=1.0, G_E=20e6, gamma_E=1e-4)
+    b = beam()
+    core = CoreBeam(b, law)
+    shape, f = linear_shape(b, law, 1)
+    q = int(np.argmax(np.abs(core.strain_operator @ shape)))
+    spp, periods = 40, 4
+    res = simulate(core, shape * 2e-3, np.zeros(b.n), None, 1.0 / (f * spp), periods * spp, theta=0.005, point=q)
+    g, tau = res["gamma_point"], res["tau_point"]
+    assert np.abs(g).max() > 3 * law.gamma_r
+    expected = masing_rules(g, gh_interpolated(law)) + elastic_oracle(g, law.G_E, law.gamma_E)
+    np.testing.assert_allclose(tau, expected, rtol=0, atol=1e-9 * np.abs(expected).max())
+    assert abs(res["newmark"].energy().balance_error) < 1e-8
+    assert res["dissipated"][-1] > 0.3 * res["work_in"][-1]

@@ -26,7 +26,11 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--elements", type=int, default=40)
     ap.add_argument("--out", default=str(ROOT / "docs"))
+    ap.add_argument("--plot-only", action="store_true", help="redraw the figure from the stored numbers")
     args = ap.parse_args(argv)
+    if args.plot_only:
+        out = Path(args.out)
+        return plot(json.loads((out / "granular-core" / "pressure_coupling.json").read_text()), out / "figures")
 
     import tomllib
 
@@ -88,29 +92,37 @@ def main(argv=None):
         {"command": "python benchmarks/pressure_coupling_1d.py", "elements": args.elements, "K_EMT": K,
          "rows": rows, "thickness_points": conv, "cost_s": cost}, indent=1))
 
+    plot(json.loads((out / "granular-core" / "pressure_coupling.json").read_text()), out / "figures")
+
+
+def plot(data: dict, folder: Path) -> Path:
+    """eta(A) of the uncoupled model and the relative change of eta with the coupling (both laterals)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(1, 2, figsize=(10, 4))
-    styles = {"uncoupled": "-", "coupled, narrow (plane = stress)": "--", "coupled, wide (plane = strain)": ":"}
-    for name, curves in runs.items():
-        for i, color in ((0, "C0"), (1, "C1")):
-            A = [r["amplitude"] for r in curves[i]]
-            ax[0].semilogx(A, [r["loss_factor"] for r in curves[i]], styles[name], color=color,
-                           label=f"mode {i + 1}, {name}")
-            ax[1].semilogx(A, [r["frequency_hz"] / curves[i][0]["frequency_hz"] for r in curves[i]], styles[name],
-                           color=color)
+    for mode, color in ((1, "C0"), (2, "C1")):
+        rows = [r for r in data["rows"] if r["mode"] == mode]
+        A = [r["amplitude"] for r in rows]
+        ax[0].semilogx(A, [r["eta"] for r in rows], "-", color=color, label=f"mode {mode}, uncoupled")
+        for side, style in (("narrow", "--"), ("wide", ":")):
+            ax[0].semilogx(A, [r[side]["eta"] for r in rows], style, color=color, label=f"mode {mode}, coupled, {side}")
+            ax[1].semilogx(A, [100 * (r[side]["eta"] / r["eta"] - 1) for r in rows], style + "o", color=color, ms=3,
+                           label=f"mode {mode}, {side} ({'plane = stress' if side == 'narrow' else 'plane = strain'})")
     ax[0].set_xlabel("tip amplitude (m)")
     ax[0].set_ylabel("loss factor")
-    ax[1].set_xlabel("tip amplitude (m)")
-    ax[1].set_ylabel("f / f(1e-5 m)")
     ax[0].legend(fontsize=7)
-    fig.suptitle("granular cantilever: pressure coupling of the core (equivalent-linear)")
+    ax[1].axhline(0.0, color="k", lw=0.5)
+    ax[1].set_xlabel("tip amplitude (m)")
+    ax[1].set_ylabel("eta coupled / eta uncoupled - 1 (%)")
+    ax[1].legend(fontsize=7)
+    fig.suptitle("granular cantilever: pressure coupling of the core (equivalent-linear, K = K_EMT)")
     fig.tight_layout()
-    (out / "figures").mkdir(parents=True, exist_ok=True)
-    fig.savefig(out / "figures" / "pressure_coupling_1d.png", dpi=110)
+    folder.mkdir(parents=True, exist_ok=True)
+    fig.savefig(folder / "pressure_coupling_1d.png", dpi=110)
+    return folder / "pressure_coupling_1d.png"
 
 
 if __name__ == "__main__":

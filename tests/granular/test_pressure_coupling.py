@@ -158,3 +158,21 @@ def test_analyses_without_coupling_refuse_it(tmp_path):
     data["output"] = {"vtk": False, "plots": False}
     with pytest.raises(ValueError, match=r"model.pressure_coupling: .* transient: not yet"):
         beamdamp.runner.run(scene_from_dict(data, base_dir=ROOT / "examples"), tmp_path / "t")
+
+
+def test_small_amplitude_model_takes_the_coupling(tmp_path):
+    """fidelity = "auto" at tiny amplitudes picks the first-order (small-amplitude) model: it gets the
+    coupled modulus too, and at 1e-8 m the coupling changes eta by far less than 1e-6 (second order)."""
+    import beamdamp.runner
+
+    scene = _scene(tmp_path, True, amplitudes=(1e-9, 1e-8), modes=1)
+    scene.model["fidelity"] = "auto"
+    s = beamdamp.runner.run(scene, tmp_path / "s")
+    assert s["fidelity"]["choice"] == "small-amplitude"
+    off = _scene(tmp_path, False, amplitudes=(1e-9, 1e-8), modes=1)
+    off.model["fidelity"] = "auto"
+    r = beamdamp.runner.run(off, tmp_path / "o")
+    for m_on, m_off in zip(s["modes"], r["modes"]):
+        for a, b in zip(m_on["curve"], m_off["curve"]):
+            assert 0 < a["pressure_amplitude_max"] < 1e-3 * 30e3
+            assert a["loss_factor"] == pytest.approx(b["loss_factor"], rel=1e-6)

@@ -183,11 +183,13 @@ class _Described:
 
     def parameters(self) -> dict:
         """The law's class, its numeric parameters, G_T and (Dahl law) the threshold mu_D P, as plain
-        floats: summary.json ``law``. Example: ``LinearElastic(G=1e8).parameters()["G_T"]`` -> 1e8."""
+        floats: summary.json ``law``; a non-finite parameter (MasingLaw's gamma_E = inf: a linear
+        elastic branch) is left out, as its material file leaves it out, so the JSON stays strict.
+        Example: ``LinearElastic(G=1e8).parameters()["G_T"]`` -> 1e8."""
         out = {"class": type(self).__name__}
         for f in dataclasses.fields(self):
             v = getattr(self, f.name)
-            if isinstance(v, (int, float)) and not isinstance(v, bool):
+            if isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v):
                 out[f.name] = float(v)
         out["G_T"] = float(self.G_T)
         if isinstance(getattr(self, "threshold", None), float):

@@ -404,3 +404,12 @@ def test_b_and_elastic_branch_errors_name_the_parameter():
                           ({"gamma_E": float("nan")}, "gamma_E")]:
         with pytest.raises(ValueError, match=match):
             MasingLaw(G_MAX, GAMMA_R, **kwargs)
+
+
+def test_parameters_are_strict_json_for_every_variant():
+    # summary.json "law": gamma_E = inf (a linear branch, the default) is left out, as in material files
+    import json
+
+    for law in (MasingLaw(G_MAX, GAMMA_R), MasingLaw(G_MAX, GAMMA_R, G_E=1e8), MasingLaw(**SPLIT)):
+        record = json.loads(json.dumps(law.parameters(), allow_nan=False))
+        assert ("gamma_E" in record) == math.isfinite(law.gamma_E) and record["G_T"] == pytest.approx(law.G_T)

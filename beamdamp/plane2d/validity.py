@@ -22,7 +22,9 @@ Example::
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -70,3 +72,109 @@ def beam1d_errors(layers: list[Layer], length: float, n_flexural: int = 4, plane
     df = np.array([b[0] / r[0] - 1 for b, r in zip(bending, ref)])
     de = np.array([b[1] / r[1] - 1 if r[1] != 0 else 0.0 for b, r in zip(bending, ref)])
     return Beam1DErrors(df, de, ref, bending)
+
+
+# ------------------------------------------------------------------ the map as data
+MAP_FILE = Path(__file__).with_name("validity_map.json")
+MAP_FORMAT = "beamdamp-validity-map/1"
+# the sandwich family the map was measured on (benchmarks/validity_beam1d.py): symmetric aluminium
+# faces, L = 0.2 m, a viscoelastic core G_c (1 + 0.3 i) of 1000 kg/m^3, beam1d with 100 elements
+# against the exact plane-stress strip, flexural modes 1..4
+MAP_SETTINGS = {"E_f": 70e9, "nu_f": 0.33, "rho_f": 2700.0, "length": 0.2, "eta_c": 0.3, "rho_c": 1000.0,
+                "plane": "stress", "support": "simply-supported", "beam1d_elements": 100, "modes": 4}
+MAP_AXES = ("h_c/L", "G_c/E_f", "nu_c", "h_f/L")
+_FLOOR = 1e-7          # |error| floor of the log interpolation (below the 1D model's mesh error)
+
+
+def map_point(h_ratio: float, g_ratio: float, nu_c: float, hf_ratio: float,
+              settings: dict = MAP_SETTINGS) -> Beam1DErrors:
+    """``beam1d_errors`` at one point of the validity map: faces h_f = hf_ratio L (E_f, nu_f, rho_f
+    of ``settings``), core h_c = h_ratio L, G_c = g_ratio E_f (1 + i eta_c), nu_c, rho_c; flexural
+    modes 1..settings["modes"]. Example: ``map_point(0.1, 1e-6, 0.45, 0.005).loss_factor[2]`` ~ -0.79."""
+    s, L = settings, settings["length"]
+    face = Layer.from_E(hf_ratio * L, E=s["E_f"], nu=s["nu_f"], density=s["rho_f"])
+    core = Layer(h_ratio * L, g_ratio * s["E_f"] * (1 + 1j * s["eta_c"]), nu_c, s["rho_c"])
+    return beam1d_errors([face, core, face], L, s["modes"], s["plane"], s["beam1d_elements"])
+
+
+@dataclass(frozen=True)
+class ValidityMap:
+    """The measured errors of beam1d against plane elasticity on a grid of (h_c/L, G_c/E_f, nu_c,
+    h_f/L) x flexural mode n (``validity_map.json``, written by ``benchmarks/validity_beam1d.py``
+    with its provenance: command, commit, date).
+
+    ``expected(h_ratio, g_ratio, nu_c, hf_ratio, mode)`` interpolates log |error| linearly in
+    (log h_c/L, log G_c/E_f, nu_c, log h_f/L) at flexural mode ``mode``; outside the grid it takes
+    the nearest grid value and says so (``outside``: which parameter, its value and the map's range).
+
+    Example::
+
+        vmap = load_map()
+        e = vmap.expected(0.1, 2.9e-6, 0.45, 0.005, mode=3)
+        e["loss_factor"], e["frequency"], e["outside"]
+    """
+
+    axes: dict
+    frequency: np.ndarray          # (h, g, nu, hf, mode) relative errors f_1D/f - 1
+    loss_factor: np.ndarray        # eta_1D/eta - 1
+    provenance: dict
+    settings: dict
+
+    @classmethod
+    def from_dict(cls, data: dict) -> "ValidityMap":
+        if data.get("format") != MAP_FORMAT:
+            raise ValueError(f"validity map: format must be {MAP_FORMAT!r} (got {data.get('format')!r}); "
+                             "regenerate it with python benchmarks/validity_beam1d.py")
+        axes = {name: np.asarray(data["axes"][name], dtype=float) for name in MAP_AXES}
+        shape = tuple(a.size for a in axes.values()) + (int(data["settings"]["modes"]),)
+        f, e = np.full(shape, np.nan), np.full(shape, np.nan)
+        for row in data["rows"]:
+            idx = tuple(int(np.flatnonzero(np.isclose(axes[n], row[n], rtol=1e-9))[0]) for n in MAP_AXES)
+            f[idx], e[idx] = row["frequency_error"], row["loss_factor_error"]
+        if np.isnan(f).any():
+            raise ValueError(f"validity map: {int(np.isnan(f).sum() // shape[-1])} grid points missing; "
+                             "regenerate it with python benchmarks/validity_beam1d.py")
+        return cls(axes, f, e, dict(data.get("provenance", {})), dict(data["settings"]))
+
+    @property
+    def n_modes(self) -> int:
+        return self.frequency.shape[-1]
+
+    def expected(self, h_ratio: float, g_ratio: float, nu_c: float | None, hf_ratio: float, mode: int) -> dict:
+        """Interpolated |f error| and |eta error| of beam1d's flexural mode ``mode`` (class docstring).
+        ``nu_c`` None: the largest over the map's nu_c. Returns {frequency, loss_factor, outside}."""
+        from scipy.interpolate import RegularGridInterpolator
+
+        asked = {"h_c/L": h_ratio, "G_c/E_f": g_ratio, "nu_c": nu_c, "h_f/L": hf_ratio, "mode": mode}
+        outside = []
+        point = []
+        for name in MAP_AXES:
+            grid = self.axes[name]
+            value = asked[name]
+            if value is None:
+                point.append(grid)
+                continue
+            if not grid[0] * (1 - 1e-9) <= value <= grid[-1] * (1 + 1e-9):
+                outside.append(f"{name} = {value:.3g} outside [{grid[0]:g}, {grid[-1]:g}]")
+            point.append(np.atleast_1d(np.clip(value, grid[0], grid[-1])))
+        m = int(np.clip(mode, 1, self.n_modes))
+        if mode > self.n_modes:
+            outside.append(f"mode {mode} above the map's {self.n_modes} flexural modes")
+        coords = [np.log10(self.axes[n]) if n != "nu_c" else self.axes[n] for n in MAP_AXES]
+        mesh = np.meshgrid(*[np.log10(p) if n != "nu_c" else p for n, p in zip(MAP_AXES, point)], indexing="ij")
+        xi = np.column_stack([c.ravel() for c in mesh])
+        out = {}
+        for key, table in (("frequency", self.frequency), ("loss_factor", self.loss_factor)):
+            logs = np.log10(np.maximum(np.abs(table[..., m - 1]), _FLOOR))
+            values = 10 ** RegularGridInterpolator(coords, logs)(xi)
+            out[key] = float(values.max())
+        out["outside"] = outside
+        return out
+
+
+def load_map(path=MAP_FILE) -> ValidityMap:
+    """The committed validity map (``ValidityMap``); ValueError when missing or of another format."""
+    path = Path(path)
+    if not path.is_file():
+        raise ValueError(f"{path}: no validity map; generate it with python benchmarks/validity_beam1d.py")
+    return ValidityMap.from_dict(json.loads(path.read_text()))

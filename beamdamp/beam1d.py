@@ -623,6 +623,16 @@ class Beam1D:
 
         return beam1d_modes(self, G_q, n_modes)
 
+    def harmonic_solver(self, K, M):
+        """factor(omega2) -> solve(b), x = (K - omega2 M)^{-1} b: one banded LU per frequency
+        (``beamdamp.analyses.modal.BandedLU``: one ordering and band layout for every frequency;
+        the bandwidth is ~10 in the RCM ordering, so each is O(n))."""
+        from beamdamp.analyses.modal import BandedLU
+
+        lu = BandedLU(K + M)
+        K_band, M_band = lu.band(K), lu.band(M)
+        return lambda omega2: lu.factor(K_band - omega2 * M_band)
+
     def normalise_shape(self, u: np.ndarray) -> np.ndarray:
         """Scale a (complex) shape so that its largest displacement component (|w|, or |u_b|, |u_t|
         for an axial mode, sampled at 4 points per element) is 1 and real."""

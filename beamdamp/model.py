@@ -59,6 +59,19 @@ class BeamModel(Protocol):
     def deflection_operator(self, x) -> object:
         """Sparse (len(x), n): the transverse deflection w (m) at points x (m)."""
 
+    @property
+    def reference_point(self) -> float:
+        """x (m) of an FRF's default force and response point (cantilever tip, else mid-span; 0 free-free)."""
+
+    def point_force(self, x: float) -> np.ndarray:
+        """(n,) load vector of a unit transverse force (1 N, +z) at x (m)."""
+
+    def base_acceleration_load(self) -> np.ndarray:
+        """(n,) load per unit base acceleration (m/s^2), coordinates relative to the moving supports."""
+
+    def harmonic_solver(self, K, M):
+        """factor(omega2) -> solve(b): x = (K - omega2 M)^{-1} b, the model's own sparse factorisation."""
+
     def normalise_shape(self, u: np.ndarray) -> np.ndarray:
         """``u`` scaled so that its largest displacement component is 1 and real (a mode shape to write)."""
 

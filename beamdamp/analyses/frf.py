@@ -107,21 +107,17 @@ def solve_frf(beam, G_q, f_hz, load, outputs, progress: bool = False, shapes_at=
     indices of frequencies whose full response U (n,) is also returned (dict index -> U)."""
     from tqdm import tqdm
 
-    from beamdamp.analyses.modal import BandedLU
-
     K = beam.stiffness(G_q).astype(complex).tocsr()
     M = beam.M.astype(complex).tocsr()
-    lu = BandedLU(K + M)                # one ordering and band layout for every frequency
-    K_band, M_band = lu.band(K), lu.band(M)
+    factor = beam.harmonic_solver(K, M)         # the model's own factorisation of K - omega^2 M
     b = np.asarray(load, dtype=complex)
     outputs = sp.csr_matrix(outputs)
     f_hz = np.asarray(f_hz, dtype=float)
     H = np.empty((f_hz.size, outputs.shape[0]), dtype=complex)
     shapes = {}
     keep = set(shapes_at or ())
-    # one banded LU per frequency (O(n): the beam's bandwidth is ~10 in the RCM ordering)
     for i, f in enumerate(tqdm(f_hz, desc="frf", unit="freq", disable=None if progress else True, leave=False)):
-        U = lu.factor(K_band - (2 * math.pi * f) ** 2 * M_band)(b)
+        U = factor((2 * math.pi * f) ** 2)(b)
         H[i] = outputs @ U
         if i in keep:
             shapes[i] = U

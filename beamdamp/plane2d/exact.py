@@ -296,3 +296,44 @@ def _first_omegas(layers, length, plane, n_modes):
             return omega
         omega *= 2.0
     raise ValueError(f"n_modes = {n_modes}: no frequency range holds that many modes")
+
+
+def strip_response(layers, length: float, width: float, f_hz, x_force: float, x_out, z_out: float,
+                   plane: str = "stress", n_terms: int = 400) -> np.ndarray:
+    """Exact steady response of the simply supported strip to a unit transverse force (1 N, +z)
+    on its top surface at ``x_force``: the receptance w(x_out, z_out)/F (m/N), shape (n_f, n_x),
+    complex moduli allowed (the forced problem needs no root finding).
+
+    The force per unit width, (1/b) delta(x - x_F), is the sine series
+    sum_n q_n sin(k_n x), q_n = 2 sin(k_n x_F)/(b L), k_n = n pi/L (n = 1..n_terms). For each n and
+    omega the state at the bottom is (U0, W0, 0, 0) (traction-free) and the top conditions
+    T = 0, S = q_n (sigma_zz carries the load) give the 2 x 2 system P[2:4, 0:2] (U0, W0) = (0, q_n);
+    W(z_out) = P_z[1, 0:2] (U0, W0) with P_z the transfer matrix from the bottom to z_out.
+
+    Example: ``strip_response([al, core, al], 0.2, 0.01, [40.0], 0.1, [0.1], 11e-3)``."""
+    f = np.atleast_1d(np.asarray(f_hz, dtype=float))
+    x_out = np.atleast_1d(np.asarray(x_out, dtype=float))
+    lam = (2.0 * math.pi * f) ** 2
+    z = np.cumsum([0.0] + [la.thickness for la in layers])
+    if not 0.0 <= z_out <= z[-1]:
+        raise ValueError(f"z_out must lie in [0, {z[-1]}] m (got {z_out})")
+    below = [la for la, top in zip(layers, z[1:]) if top <= z_out]
+    j = len(below)
+    partial = below + ([Layer(z_out - z[j], layers[j].G, layers[j].nu, layers[j].density)]
+                       if j < len(layers) and z_out > z[j] else [])
+    g_ref = _scale(layers)
+    H = np.zeros((f.size, x_out.size), dtype=complex)
+    for n in range(1, n_terms + 1):
+        k = n * math.pi / length
+        P = transfer_matrix(layers, k, lam.astype(complex), plane)              # (n_f, 4, 4)
+        q = 2.0 * math.sin(k * x_force) / (width * length) / g_ref              # S scaled by G_ref
+        rhs = np.broadcast_to(np.array([0.0, q], dtype=complex), (f.size, 2))
+        y0 = np.linalg.solve(P[:, 2:4, 0:2], rhs[..., None])[..., 0]             # (U0, W0)
+        if partial:
+            Pz = transfer_matrix(partial, k, lam.astype(complex), plane)
+            # the partial stack's own scaling differs only in T, S, which vanish at the bottom
+            W = np.einsum("fj,fj->f", Pz[:, 1, 0:2], y0)
+        else:
+            W = y0[:, 1]
+        H += W[:, None] * np.sin(k * x_out)[None, :]
+    return H

@@ -247,6 +247,9 @@ class Plane2D:
         """K = sum_j G_j K_j on the free dofs (N/m), real when every G_j is real. ``G_core`` (Pa)
         replaces the core's modulus: a scalar, or one value per core point (``x_core``, e.g. a
         law's complex modulus at each point's strain amplitude), assembled with the core forms."""
+        if G_core is not None and np.ndim(G_core) > 0 and np.size(G_core) and np.all(
+                np.asarray(G_core) == np.asarray(G_core).flat[0]):
+            G_core = np.asarray(G_core).flat[0]          # uniform: the unit matrices, no re-assembly
         if G_core is not None and np.ndim(G_core) > 0:
             G_q = np.asarray(G_core)
             if G_q.shape != self.x_core.shape:
@@ -292,11 +295,41 @@ class Plane2D:
     def solve_modes(self, G_q, n_modes: int):
         """``solve_modes(self, n_modes, G_core)`` with the core modulus ``G_q`` (Pa) of
         ``beamdamp.analyses.core_modulus``: one value, or one per core point (uniform values are
-        passed as one, so that the matrices are not re-assembled)."""
-        G_q = np.asarray(G_q)
-        if G_q.ndim and G_q.size and np.all(G_q == G_q.flat[0]):
-            G_q = G_q.flat[0]
-        return solve_modes(self, n_modes, G_core=G_q[()] if np.ndim(G_q) == 0 else G_q)
+        taken as one by ``stiffness``, so that the matrices are not re-assembled)."""
+        return solve_modes(self, n_modes, G_core=G_q)
+
+    @property
+    def reference_point(self) -> float:
+        """x (m) of the default force and response point of an FRF: the tip of a cantilever, x = 0
+        free-free, mid-span otherwise (as beam1d)."""
+        return {"cantilever": self.length, "free-free": 0.0}.get(self.support, 0.5 * self.length)
+
+    def point_force(self, x: float) -> np.ndarray:
+        """(n,) load vector of a unit transverse force (1 N, +z) on the top surface at x (m):
+        f = N(x, z_top)^T of the w dofs (the element's interpolation, ``Basis.probes``)."""
+        if not 0.0 <= x <= self.length:
+            raise ValueError(f"x must lie in [0, {self.length}] m (got {x})")
+        P = self.basis.probes(np.array([[float(x)], [self.z_interfaces[-1]]])).toarray()[0]   # (N,)
+        return np.concatenate([np.zeros(self.N), P])[self.free_dofs]
+
+    def harmonic_solver(self, K, M):
+        """factor(omega2) -> solve(b), x = (K - omega2 M)^{-1} b: one sparse LU per frequency
+        (SuperLU, symmetric minimum-degree ordering, diagonal pivots preferred; K - omega^2 M is
+        indefinite above the first resonance, so pivoting stays on).
+        Example: ``x = model.harmonic_solver(K, M)(omega**2)(f)``."""
+        K, M = sp.csc_matrix(K), sp.csc_matrix(M)
+
+        def factor(omega2):
+            return sla.splu((K - omega2 * M).tocsc(), permc_spec="MMD_AT_PLUS_A",
+                            options={"SymmetricMode": True}).solve
+
+        return factor
+
+    def base_acceleration_load(self) -> np.ndarray:
+        """(n,) load per unit base acceleration (m/s^2) in coordinates relative to the moving
+        supports: f = -(M_full r)_free, r the transverse rigid translation w = 1 of every dof."""
+        r = np.concatenate([np.zeros(self.N), np.ones(self.N)])
+        return -(self._M_full @ r)[self.free_dofs]
 
     def summary_model(self) -> dict:
         """The ``model`` entry of summary.json (besides ``kind``)."""

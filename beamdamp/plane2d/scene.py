@@ -36,7 +36,7 @@ from beamdamp.plane2d.model import (DEFAULT_CORE_ELEMENTS, DEFAULT_ELEMENTS, DEF
 from beamdamp.scene import Key, _elements_check, _material_path, one_of, register_model
 
 DEFAULT_SCENE_LAYER_ELEMENTS = [DEFAULT_LAYER_ELEMENTS, DEFAULT_CORE_ELEMENTS, DEFAULT_LAYER_ELEMENTS]
-ANALYSES = ("modal",)
+ANALYSES = ("modal", "frf")
 LINEAR_CORES = ("elastic", "viscoelastic")
 
 

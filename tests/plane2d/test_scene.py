@@ -177,7 +177,8 @@ def test_granular_core_without_amplitudes_gives_the_small_amplitude_modes():
     ({"model": {"kind": "plane2d", "plane": "shell"}}, "model.plane"),
     ({"model": {"kind": "plane2d", "elements": 0}}, "model.elements"),
     ({"analysis": {"type": "modal", "mse": True}}, "analysis.mse"),
-    ({"analysis": {"type": "frf", "f_min": 10.0, "f_max": 100.0}}, "analysis.type"),
+    ({"analysis": {"type": "transient", "duration": 0.1,
+                   "excitation": {"kind": "initial-deflection", "amplitude": 1e-4}}}, "analysis.type"),
 ])
 def test_refused_parameters(change, key):
     data = scene_dict()

@@ -12,8 +12,9 @@ A granular (Dahl-family, amplitude-dependent) core: the law at its small-amplitu
 with the bulk modulus K (``materials.NAME.K``, Pa; for ``model = "granular"`` the effective-medium
 K_EMT by default) for the modes, nu = (3K - 2G_T)/2(3K + G_T), and with ``analysis.amplitudes``
 the equivalent-linear curves of ``beamdamp.plane2d.granular`` (``pressure_coupling`` = false: p =
-P0 at every point). Refused in one line: another core law, an analysis other than ``modal``, and
-the beam1d-only modal option ``mse``.
+P0 at every point). Analyses: ``modal``, and ``frf`` for elastic and viscoelastic cores (a direct
+complex solve per frequency). Refused in one line: another core law, another analysis (or a granular
+core's FRF), and the beam1d-only modal option ``mse``.
 
 Example (TOML)::
 
@@ -32,7 +33,7 @@ from __future__ import annotations
 
 from beamdamp.plane2d.exact import PLANES, Layer
 from beamdamp.plane2d.model import (DEFAULT_CORE_ELEMENTS, DEFAULT_ELEMENTS, DEFAULT_LAYER_ELEMENTS,
-                                    Plane2D)
+                                    NU_MAX_PLANE_STRAIN, Plane2D)
 from beamdamp.scene import Key, _elements_check, _material_path, one_of, register_model
 
 DEFAULT_SCENE_LAYER_ELEMENTS = [DEFAULT_LAYER_ELEMENTS, DEFAULT_CORE_ELEMENTS, DEFAULT_LAYER_ELEMENTS]
@@ -106,8 +107,18 @@ def build_plane2d(scene) -> Plane2D:
                          f"{', '.join(map(repr, ANALYSES))} for now; use beam1d")
     if analysis.get("mse"):
         raise ValueError("analysis.mse: beam1d only for now (plane2d gives the complex modes themselves)")
+    if analysis["type"] == "frf" and scene.core.model not in LINEAR_CORES:
+        raise ValueError(f"analysis.type = 'frf': model.kind = \"plane2d\" answers it for elastic and viscoelastic "
+                         f"cores (the core is {scene.core.model!r}); a granular core's FRF: beam1d")
     model = scene.model
-    return Plane2D(length=scene.beam["length"], width=scene.beam["width"], layers=plane2d_layers(scene),
+    layers = plane2d_layers(scene)
+    tables = {which: scene.raw.get("layers", {}).get(which, {}) for which in ("bottom", "core", "top")}
+    for which, layer in zip(("bottom", "core", "top"), layers):
+        if model["plane"] == "strain" and layer.nu > NU_MAX_PLANE_STRAIN:
+            raise ValueError(f"{_material_path(scene.layers, which, tables)}.nu = {layer.nu:g} must be <= "
+                             f"{NU_MAX_PLANE_STRAIN} with model.plane = \"strain\": the displacement element locks "
+                             "volumetrically as nu -> 0.5 (docs/plane2d.md, Limits); plane stress does not lock")
+    return Plane2D(length=scene.beam["length"], width=scene.beam["width"], layers=layers,
                    support=scene.beam["support"], plane=model["plane"], n_elements=model["elements"],
                    layer_elements=model["layer_elements"], core=1)
 

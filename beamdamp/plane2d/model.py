@@ -247,9 +247,6 @@ class Plane2D:
         """K = sum_j G_j K_j on the free dofs (N/m), real when every G_j is real. ``G_core`` (Pa)
         replaces the core's modulus: a scalar, or one value per core point (``x_core``, e.g. a
         law's complex modulus at each point's strain amplitude), assembled with the core forms."""
-        if G_core is not None and np.ndim(G_core) > 0 and np.size(G_core) and np.all(
-                np.asarray(G_core) == np.asarray(G_core).flat[0]):
-            G_core = np.asarray(G_core).flat[0]          # uniform: the unit matrices, no re-assembly
         if G_core is not None and np.ndim(G_core) > 0:
             G_q = np.asarray(G_core)
             if G_q.shape != self.x_core.shape:
@@ -295,8 +292,11 @@ class Plane2D:
     def solve_modes(self, G_q, n_modes: int):
         """``solve_modes(self, n_modes, G_core)`` with the core modulus ``G_q`` (Pa) of
         ``beamdamp.analyses.core_modulus``: one value, or one per core point (uniform values are
-        taken as one by ``stiffness``, so that the matrices are not re-assembled)."""
-        return solve_modes(self, n_modes, G_core=G_q)
+        passed as one, so that the matrices are not re-assembled)."""
+        G_q = np.asarray(G_q)
+        if G_q.ndim and G_q.size and np.all(G_q == G_q.flat[0]):
+            G_q = G_q.flat[0]
+        return solve_modes(self, n_modes, G_core=G_q[()] if np.ndim(G_q) == 0 else G_q)
 
     @property
     def reference_point(self) -> float:

@@ -57,6 +57,7 @@ supported sandwich the exact face displacements are ``u ∝ cos(kx)``, nonzero a
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 from numbers import Number
 from types import SimpleNamespace
 
@@ -205,6 +206,11 @@ def axial_inertia(w, u_b, u_t, v_w, v_b, v_t, p):
     return (p.rhoA_b * u_b * v_b + p.rhoA_t * u_t * v_t
             + p.rhoA_c / 3.0 * (u_1 * v_1 + 0.5 * (u_1 * v_2 + u_2 * v_1) + u_2 * v_2)
             + p.rhoI_0 * slope(w) * slope(v_w))
+
+
+def kinetic_energy(w, u_b, u_t, v_w, v_b, v_t, p):
+    """All of the kinetic energy, T = transverse_inertia + axial_inertia."""
+    return transverse_inertia(w, u_b, u_t, v_w, v_b, v_t, p) + axial_inertia(w, u_b, u_t, v_w, v_b, v_t, p)
 
 
 class SlopeOf(Element):
@@ -379,43 +385,59 @@ class Beam1D:
             "h_t": ht,
         }
 
-    def _product(self, f: str, k: int, g: str, l: int) -> sp.coo_matrix:
-        """asm of ``product_form(k, l)``, trial field f, test field g, on their bases (numbered
-        each by its own dofs); one assembly per pair of elements and derivatives (u_b and u_t share
-        theirs), the swapped pair its transpose."""
+    def _product(self, f: str, k: int, g: str, l: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(rows, cols, data) of ``product_form(k, l)``, trial field f, test field g, element by
+        element on their bases' own dofs (``elemental``: summed where the energy's matrix is built);
+        one evaluation per pair of elements and derivatives (u_b and u_t share theirs), the
+        swapped pair its transpose."""
         bf, bg = self.bases[f], self.bases[g]
         key = (bf.elem, k, bg.elem, l)
         if key not in self._products:
             swapped = (bg.elem, l, bf.elem, k)
-            self._products[key] = (self._products[swapped].T if swapped in self._products
-                                   else asm(product_form(k, l), bf, bg).tocoo())
+            if swapped in self._products:
+                rows, cols, data = self._products[swapped]
+                self._products[key] = cols, rows, data
+            else:
+                coo = product_form(k, l).elemental(bf, bg)
+                self._products[key] = coo.indices[0], coo.indices[1], coo.data
         return self._products[key]
 
     def assemble(self, density, **p) -> sp.csr_matrix:
         """(n_total, n_total) matrix of the bilinear ``density(w, u_b, u_t, v_w, v_b, v_t, p)``:
-        its expansion on ``Field``s, sum c f^(k) g^(l), each product assembled by ``_product`` and
-        placed at the rows of g's dofs and the columns of f's; ``p`` the parameters it reads."""
+        its expansion on ``Field``s, sum c f^(k) g^(l), each product's element matrices
+        (``_product``) placed at the rows of g's dofs and the columns of f's and summed; ``p`` the
+        parameters the density reads."""
         expansion = density(*(Field.of(f, "u") for f in FIELDS), *(Field.of(f, "v") for f in FIELDS),
                             SimpleNamespace(**p))
         rows, cols, data = [], [], []
         for ((f, k), (g, l)), c in expansion.items():
             if c != 0.0:
-                P = self._product(f, k, g, l)
-                rows.append(self.field_dofs[g][P.row])
-                cols.append(self.field_dofs[f][P.col])
-                data.append(c * P.data)
-        return sp.csr_matrix((np.concatenate(data), (np.concatenate(rows), np.concatenate(cols))),
-                             shape=(self.n_total, self.n_total))
+                r, s, d = self._product(f, k, g, l)
+                rows.append(self.field_dofs[g][r])
+                cols.append(self.field_dofs[f][s])
+                data.append(c * d)
+        A = sp.coo_matrix((np.concatenate(data), (np.concatenate(rows), np.concatenate(cols))),
+                          shape=(self.n_total, self.n_total)).tocsr()
+        A.eliminate_zeros()         # as asm does: the pattern is the nonzero couplings
+        return A
 
     def _assemble_full(self) -> None:
         p = self._form_parameters()
         self.K_faces_full = self.assemble(face_strain_energy, **p)
-        self.M_transverse_full = self.assemble(transverse_inertia, **p)
-        self.M_full = self.M_transverse_full + self.assemble(axial_inertia, **p)
+        self.M_full = self.assemble(kinetic_energy, **p)
         core = self._slope_bases[self.bases["w"].elem]
         self.x_core = np.asarray(core.global_coordinates())[0].ravel()
         self.w_core = core.dx.ravel() * self.width * self.h_core
         self.B_core_full = self._shear_strain_operator(self.x_core)
+
+    # the transverse part of M, which only mode classification and tests read: built when asked
+    @cached_property
+    def M_transverse_full(self) -> sp.csr_matrix:
+        return self.assemble(transverse_inertia, **self._form_parameters())
+
+    @cached_property
+    def M_transverse(self) -> sp.csr_matrix:
+        return condense(self.M_transverse_full, I=self.free_dofs, expand=False).tocsr()
 
     # the names tests/beam/test_frf.py reads (full matrices before supports)
     _M_full = property(lambda self: self.M_full)
@@ -427,11 +449,12 @@ class Beam1D:
                  for end, names in CONSTRAINTS[self.support].items()
                  for field, name in (_DOFNAMES[n] for n in names)]
         self.fixed_dofs = np.unique(np.concatenate(fixed)).astype(int) if fixed else np.zeros(0, dtype=int)
-        self.free_dofs = np.setdiff1d(np.arange(self.n_total), self.fixed_dofs)
+        free = np.ones(self.n_total, dtype=bool)
+        free[self.fixed_dofs] = False
+        self.free_dofs = np.flatnonzero(free)
         self.n = self.free_dofs.size
-        K_faces, M = condense(self.K_faces_full, self.M_full, D=self.fixed_dofs, expand=False)
+        K_faces, M = condense(self.K_faces_full, self.M_full, I=self.free_dofs, expand=False)
         self.K_faces, self.M = K_faces.tocsr(), M.tocsr()
-        self.M_transverse = condense(self.M_transverse_full, D=self.fixed_dofs, expand=False).tocsr()
         self.B_core = self.B_core_full[:, self.free_dofs].tocsr()
         self.K_core_unit = _weighted_gram(self.B_core, self.w_core)
         self.rigid_modes = self._rigid_modes()

@@ -7,7 +7,7 @@
     python benchmarks/bench_beam.py --validation    # simply supported sandwich vs the exact solution
     python benchmarks/bench_beam.py --build /work/wt/baseline /work/wt/base6   # build time vs other trees
 
-``--build TREE ...``: CPU time (``time.process_time``) of ``Beam1D(...)`` for the examples' beams and a
+``--build TREE ...``: CPU time (``time.process_time``) of ``Beam1D(...).M_transverse`` for the examples' beams and a
 fine mesh, this tree against each TREE (a checkout whose ``beamdamp.beam1d.Beam1D`` takes the same
 arguments), in subprocesses that alternate between the trees round by round; per process the median
 of a few builds after one warm-up, over rounds the median of those, printed as ratios to the first
@@ -93,11 +93,11 @@ from beamdamp.beam1d import Beam1D
 cases, repeat = json.loads(sys.argv[1]), int(sys.argv[2])
 out = []
 for kwargs in cases:
-    Beam1D(**kwargs)
+    Beam1D(**kwargs).M_transverse
     times = []
     for _ in range(repeat):
         t = time.process_time()
-        Beam1D(**kwargs)
+        Beam1D(**kwargs).M_transverse       # all that a build made eagerly before it was made on demand
         times.append(time.process_time() - t)
     out.append(statistics.median(times))
 print(json.dumps({"file": beamdamp.beam1d.__file__, "times": out}))

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from skfem import Basis, BilinearForm, ElementComposite, ElementLineHermite, ElementLineP2, asm
 
-from beamdamp.beam1d import (FIELDS, Beam1D, Field, axial_inertia, face_strain_energy, slope,
+from beamdamp.beam1d import (FIELDS, Beam1D, Field, axial_inertia, face_strain_energy, kinetic_energy, slope,
                              transverse_inertia)
 
 GEOMETRY = dict(length=0.3, width=0.02, h_bottom=1.2e-3, h_core=0.5e-3, h_top=0.8e-3,
@@ -37,7 +37,10 @@ def test_blockwise_assembly_equals_the_composite_element_forms(support):
 
     _close_scaled(beam.K_faces_full.toarray(), composite_matrix(face_strain_energy))
     _close_scaled(beam.M_transverse_full.toarray(), composite_matrix(transverse_inertia))
-    _close_scaled((beam.M_full - beam.M_transverse_full).toarray(), composite_matrix(axial_inertia))
+    _close_scaled(beam.M_full.toarray(), composite_matrix(kinetic_energy))
+    # the axial and rotary part is ~1e-4 of M's diagonal on the slope dofs: a 1e-6 error in it shows
+    _close_scaled(beam.M_full.toarray(),
+                  composite_matrix(transverse_inertia) + composite_matrix(axial_inertia))
 
 
 def test_field_algebra_expands_a_density_into_products_of_derivatives():

@@ -384,31 +384,37 @@ class GranularCore2D:
         return out
 
     def cell_fields(self, u: np.ndarray, G_q=None) -> dict[str, np.ndarray]:
-        """Per element of the whole mesh for the amplitude ``u`` (free dofs, m), core values
-        averaged over each core element's points (quadrature weights), 0 in the faces:
-        ``gamma_eq`` (-), ``mean_stress`` P0 (Pa, the law's static pressure), ``pressure_amplitude``
-        K |tr eps| (Pa), ``pressure_min`` P0 - K |tr eps| (Pa; <= 0: the point unjams in the
-        cycle), ``storage_modulus`` G' and ``loss_modulus`` G'' (Pa), and ``dissipation_density``
-        pi G''(gamma_eq) gamma_eq^2 (J/m^3 per cycle: the law's loop energy at the point's
-        amplitude; the bulk part is elastic)."""
+        """Per element of the whole mesh for the amplitude ``u`` (free dofs, m): the model's fields
+        (``Plane2D.cell_fields``, real parts: ``stress_xx``, ``stress_zz``, ``stress_xz``,
+        ``mean_stress`` p = -tr sigma/3 of the vibration (Pa), ``dissipation_density``), with the
+        core elements' from the point moduli, averaged over each core element's points (quadrature
+        weights): sigma = lam tr eps I + 2 G* eps (in-plane), p = -K tr eps, dissipation pi G''
+        gamma_eq^2 (J/m^3 per cycle: the law's loop at the point's amplitude; the bulk part is
+        elastic); and the core's own (0 in the faces): ``gamma_eq``, ``static_pressure`` P0,
+        ``pressure_amplitude`` K |tr eps|, ``pressure_min`` P0 - K |tr eps| (Pa; <= 0: the point
+        unjams in the cycle), ``storage_modulus`` G', ``loss_modulus`` G'' (Pa)."""
         pm = self.point_moduli(u, G_q)
         model = self.model
-        ne = int(np.sum(model.element_layer == model.core))
-        w = self.w.reshape(ne, -1)
-        avg = lambda q: (np.asarray(q).reshape(ne, -1) * w).sum(axis=1) / w.sum(axis=1)     # noqa: E731
         core = np.flatnonzero(model.element_layer == model.core)
-        fields = {"gamma_eq": pm["gamma_eq"], "pressure_amplitude": pm["dp"],
-                  "pressure_min": self.P0 - pm["dp"], "storage_modulus": pm["G"].real,
-                  "loss_modulus": pm["G"].imag,
-                  "dissipation_density": math.pi * pm["G"].imag * pm["gamma_eq"] ** 2}
-        out = {}
-        for name, q in fields.items():
-            full = np.zeros(model.element_layer.size)
-            full[core] = avg(q)
-            out[name] = full
-        mean = np.zeros(model.element_layer.size)
-        mean[core] = self.P0
-        out["mean_stress"] = mean
+        w = self.w.reshape(core.size, -1)
+        avg = lambda q: (np.real(np.asarray(q)).reshape(core.size, -1) * w).sum(axis=1) / w.sum(axis=1)  # noqa: E731
+        lam, G = pm["lam"], pm["G"]
+        base = model.cell_fields(u)
+        out = {name: np.real(base["stress"][:, k]).copy() for k, name in enumerate(("stress_xx", "stress_zz",
+                                                                                    "stress_xz"))}
+        out["mean_stress"], out["dissipation_density"] = np.real(base["mean_stress"]).copy(), base[
+            "dissipation_density"].copy()
+        core_values = {"stress_xx": (lam + 2 * G) * pm["e_xx"] + lam * pm["e_zz"],
+                       "stress_zz": lam * pm["e_xx"] + (lam + 2 * G) * pm["e_zz"], "stress_xz": G * pm["gamma_xz"],
+                       "mean_stress": -self.K * pm["trace"],
+                       "dissipation_density": math.pi * G.imag * pm["gamma_eq"] ** 2}
+        own = {"gamma_eq": pm["gamma_eq"], "static_pressure": np.full(self.w.shape, self.P0),
+               "pressure_amplitude": pm["dp"], "pressure_min": self.P0 - pm["dp"],
+               "storage_modulus": G.real, "loss_modulus": G.imag}
+        for name, q in own.items():
+            out[name] = np.zeros(model.element_layer.size)
+        for name, q in {**core_values, **own}.items():
+            out[name][core] = avg(q)
         return out
 
 
@@ -438,10 +444,9 @@ def granular_core(scene, model) -> GranularCore2D:
 def write_amplitude_series(outdir, core: GranularCore2D, curves: dict) -> list:
     """``outdir/amplitudes/mode_MM_AA.vtu`` for every mode and amplitude of the equivalent-linear
     ``curves`` ({mode: rows with "shape"}, the converged shape scaled to the amplitude, m) and
-    ``outdir/amplitudes.pvd`` (timestep: the amplitude, m): the 2D mesh displaced by that shape,
-    the model's fields, and the granular core's (``GranularCore2D.cell_fields``: gamma_eq,
-    pressure amplitude and minimum, G', G'', dissipation density per cycle), its stresses from
-    the point moduli."""
+    ``outdir/amplitudes.pvd`` (timestep: the amplitude, m): the 2D mesh displaced by that shape
+    with the fields of ``GranularCore2D.cell_fields`` (stresses, p and dissipation density of the
+    vibration from the core's point moduli; gamma_eq, the pressures, G', G'')."""
     from pathlib import Path
 
     from beamdamp.output.vtk import write_plane2d_vtu

@@ -178,3 +178,30 @@ def test_pressure_reaching_zero_unjams_with_a_warning_and_finite_answers():
     assert any("unjams" in w for w in low["warnings"])
     r = low["modes"][0]["curve"][0]
     assert math.isfinite(r["loss_factor"]) and r["loss_factor"] > 0 and math.isfinite(r["frequency_hz"])
+
+
+class _ConstantLaw:
+    """A core law with one complex modulus at every amplitude (for checks of the continuum fields)."""
+
+    def __init__(self, G, P=3e4):
+        self.G, self.G_T, self.P, self.mu_D = complex(G), float(np.real(G)), P, 0.2
+
+    def complex_modulus(self, gamma_a):
+        return np.full(np.shape(gamma_a), self.G)
+
+
+@pytest.mark.parametrize("plane", ["stress", "strain"])
+def test_dissipation_density_of_gamma_eq_is_the_stiffness_loss(plane):
+    """pi G'' gamma_eq^2 summed over the core points = pi u^H Im K u: gamma_eq is the deviator norm
+    of the assembled energy (plane stress with its e_yy), the bulk part loss-free."""
+    model, K = _sandwich("simply-supported", plane=plane)
+    core = GranularCore2D(model, _ConstantLaw(2e7 * (1 + 0.3j)), K)
+    rng = np.random.default_rng(5)
+    u = 1e-5 * (rng.standard_normal(model.n) + 1j * rng.standard_normal(model.n))
+    pm = core.point_moduli(u, np.full(core.w.shape, core.law.G))
+    Kq = core.stiffness(pm["lam"], pm["G"])
+    loss = math.pi * np.real(np.conj(u) @ ((Kq - Kq.conj()) / 2j @ u))
+    assert np.sum(core.w * math.pi * pm["G"].imag * pm["gamma_eq"] ** 2) == pytest.approx(loss, rel=1e-10)
+    cells = core.cell_fields(u, np.full(core.w.shape, core.law.G))
+    assert cells["pressure_min"][model.element_layer == 1] == pytest.approx(3e4 - np.asarray(
+        [np.average(d, weights=w) for d, w in zip(pm["dp"].reshape(-1, 9), core.w.reshape(-1, 9))]), rel=1e-12)

@@ -53,11 +53,12 @@ class LawState(NamedTuple):
 class PointKernel(NamedTuple):
     """A law's compiled point kernel and its parameter record (docs/design.md, "Law point kernels").
 
-    ``point(p, q, g0, g1, z0, z1) -> (tau1, tangent1, psi1, D)``: Numba function (njit, cache=True,
-    inline="always") advancing material point q from strain g0 to g1 in one monotone increment
-    from its internal variables z0[q, :] (read only) to z1[q, :] (written); returns the stress at
-    g1 (Pa), the consistent tangent d tau1 / d g1 (Pa), the free energy density of the new state
-    (J/m^3) and the dissipation density of the increment (J/m^3, >= 0), so that
+    ``point(p, q, g0, g1, z0, z1) -> (tau1, tangent1, psi1, D)``: Numba function (njit, cache=True;
+    called, not inlined, by the compiled steps, so that it is typed once per process) advancing
+    material point q from strain g0 to g1 in one monotone increment from its internal variables
+    z0[q, :] (read only) to z1[q, :] (written); returns the stress at g1 (Pa), the consistent
+    tangent d tau1 / d g1 (Pa), the free energy density of the new state (J/m^3) and the
+    dissipation density of the increment (J/m^3, >= 0), so that
     work = psi1 - psi0 + D. For g1 == g0 it returns the committed stress and free energy, D = 0.
     ``params``: the record ``p`` (a NamedTuple of floats, ints or arrays: fields read by name);
     ``n_internal``: internal variables per point (columns of z); ``name``: the law's kind
@@ -93,7 +94,7 @@ def _reduced_point(p, q, g1, z1, td, t, d):
             reduced_free_energy_nb(td, g1, p.G_E, p.G_NL, p.G_D), d)
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True)
 def dahl_point(p, q, g0, g1, z0, z1):
     """Point kernel of :class:`DahlLaw` (``PointKernel``); z = (tau_D,), the Dahl stress (Pa)."""
     td, t, d = integrate._dahl_point(g0, z0[q, 0], g1, p.c, p.G_D, p.n_D)
@@ -469,7 +470,7 @@ class PressureDahlParams(NamedTuple):
     max_substeps: int
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True)
 def pressure_dahl_point(p, q, g0, g1, z0, z1):
     """Point kernel of :class:`PressureDahlLaw` (``PointKernel``); z = (tau_D,) (Pa)."""
     m = integrate._pressure_point_substeps(g0, g1, p.P0, p.R, p.max_change, p.max_substeps)
@@ -494,7 +495,7 @@ class LinearParams(NamedTuple):
     G: float
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True)
 def linear_point(p, q, g0, g1, z0, z1):
     """Point kernel of :class:`LinearElastic` (``PointKernel``): no internal variables, D = 0."""
     tau, tangent, psi = _linear_nb(p.G, g1)

@@ -151,7 +151,7 @@ def _h_memory(x):
 _ROUNDOFF = 8.0 * np.finfo(float).eps
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True)
 def iwan_point(p, q, g0, g1, z0, z1):
     """Point kernel of MasingLaw: point q from strain g0 to g1 in one monotone increment.
 

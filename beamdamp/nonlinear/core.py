@@ -35,6 +35,8 @@ from beamdamp.nonlinear.kernels import (NewtonControl, Records, StepOps, StepSch
 
 
 _NOT_PD = "Newton matrix not positive definite (banded Cholesky)"
+_NO_KERNEL = ("the core law {} has no point kernel (kernel()): it cannot be integrated in time; use a modal or "
+              "frequency-response analysis")
 
 
 class FastCSR:
@@ -229,8 +231,16 @@ class CoreBeam:
         return self.B @ u
 
     def internal(self, u: np.ndarray, state):
-        """(f_int, tangent_q, trial_state) at u from the committed ``state`` (module docstring)."""
-        tau, tangent, trial = self.law.update(state, self.B @ u, check=False)
+        """(f_int, tangent_q, trial_state) at u from the committed ``state`` (module docstring), the
+        core by the law's point kernel (``kernels.update_template``, as the compiled steps)."""
+        if self.stepper is None:
+            raise ValueError(_NO_KERNEL.format(type(self.law).__name__))
+        g1 = np.ascontiguousarray(self.B @ u, dtype=float)
+        gamma, z, diss = self.law.internal_variables(state)
+        tau, tangent, psi, d = (np.empty(g1.size) for _ in range(4))
+        z1 = np.empty_like(z)
+        self.stepper.update(self.kernel.params, gamma, g1, z, z1, tau, tangent, psi, d)
+        trial = self.law.state_from(g1, z1, diss + d, g1.shape)
         return self.Kf @ u + self.Bt @ (self.w * tau), tangent, trial
 
     def internal_mean(self, u_n: np.ndarray, u: np.ndarray, state):
@@ -373,8 +383,7 @@ class CoreBeam:
         """This beam as a ``newmark.Structure``: the compiled steps of its law's point kernel, and
         the pieces the Python reference loops of the tests use (internal, internal_mean, solver)."""
         if self.stepper is None:
-            raise ValueError(f"the core law {type(self.law).__name__} has no point kernel (kernel()): it cannot be "
-                             "integrated in time; use a modal or frequency-response analysis")
+            raise ValueError(_NO_KERNEL.format(type(self.law).__name__))
         return Structure(M=self.M, C=self.C, internal=self.internal, energy=self.energy,
                          solver=self.solver, mass_solve=self.mass_solve, internal_mean=self.internal_mean,
                          step=self.step, run=self.run)

@@ -28,8 +28,14 @@ from numba import njit, uint64
 
 from beamdamp.newmark import ENERGY_FIELDS, _INERTIA_ROUNDOFF, _ROUNDOFF
 
+# Every kernel here is cached and compiled without the C-callable (cfunc) wrapper Numba adds for
+# first-class function use, which nothing here needs; small helpers are inlined (inline="always"),
+# larger ones called. First-run compilation is what these choices are measured on
+# (docs/granular-core.md, "Law point kernels and one stepper").
+KERNEL = {"cache": True, "no_cfunc_wrapper": True}
 
-@njit(cache=True)
+
+@njit(**KERNEL)
 def csr_matvec(indptr, indices, data, x, y):
     """y[i] = sum_k data[k] x[indices[k]] over row i (y overwritten)."""
     n = indptr.size - 1
@@ -40,7 +46,7 @@ def csr_matvec(indptr, indices, data, x, y):
         y[i] = s
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def add_core_band(group_ptr, entry_ptr, coef_ptr, entry_index, coef, c_k, tangent_q, out):
     """out[band entries] += c_k (band of B^T diag(w tangent_q) B), from CoreBeam's scatter groups.
 
@@ -62,7 +68,7 @@ def add_core_band(group_ptr, entry_ptr, coef_ptr, entry_index, coef, c_k, tangen
             out[uint64(entry_index[e])] += c_k * s
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def assemble_band(band_M, band_Kf, band_C, c_m, c_c, c_k, group_ptr, entry_ptr, coef_ptr, entry_index, coef,
                   tangent_q, out):
     """out = c_m band_M + c_c band_C + c_k (band_Kf + band of B^T diag(w tangent_q) B), flat band arrays.
@@ -88,7 +94,7 @@ def _mean_point(g0, g1, tau0, tau1, G1, psi0, psi1, d, rel):
     return 0.5 * (tau0 + tau1), max(0.5 * G1, 0.0)
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def mean_stress(g0, g1, tau0, tau1, G1, psi0, psi1, d_diss, rel, tau_m, tan_m):
     """Mean stress over each increment g0 -> g1 and its derivative (energy-consistent scheme).
 
@@ -113,7 +119,7 @@ def _col(j, w, u):
     return uint64(j) * uint64(w) + uint64(u) - uint64(j)
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def band_cholesky(abt):
     """In-place Cholesky A = U^T U of a symmetric band matrix; 0, or j + 1 if pivot j is not > 0.
 
@@ -147,7 +153,7 @@ def band_cholesky(abt):
     return 0
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def band_solve(abt, x):
     """Solve U^T U x = b in place (``x`` holds b on entry) with U from ``band_cholesky``."""
     n, w = abt.shape
@@ -167,7 +173,7 @@ def band_solve(abt, x):
             x[uint64(i)] -= a[cj + uint64(i)] * xj
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def band_matvec(abt, x, y):
     """y = A x for the symmetric band matrix A in transposed upper band storage (y overwritten)."""
     n, w = abt.shape
@@ -186,7 +192,7 @@ def band_matvec(abt, x, y):
         y[j] += s
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def general_band(abt, ab):
     """LAPACK general band storage ab (2u + 1, n), ab[u + i - j, j] = A[i, j], of the symmetric band
     matrix in ``abt`` (n, u + 1) (any dtype: the equivalent-linear modes solve complex ones)."""
@@ -304,7 +310,7 @@ class Records(NamedTuple):
     newton: Any
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _norm(x):
     return math.sqrt(np.dot(x, x))
 
@@ -318,7 +324,7 @@ def _copy(src, dst):
         dst[i] = src[i]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _constant_part(ops, work, c_m, c_c, c_k):
     """work.base = c_m M + c_c C + c_k K_faces (band), rebuilt only when (c_m, c_c, c_k) change."""
     key = work.key
@@ -328,7 +334,7 @@ def _constant_part(ops, work, c_m, c_c, c_k):
         key[0], key[1], key[2] = c_m, c_c, c_k
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _factorise(ops, work, c_k, tangent):
     """work.factor = Cholesky of base + c_k B^T diag(w tangent) B; False if not positive definite."""
     flat = work.factor.reshape(-1)
@@ -380,20 +386,23 @@ def energy_consistent_step_template(ops, work, p, sch, nt, c, f_next, out):
     dissipation density). Returns the Newton iterations (>= 0), NOT_CONVERGED (no convergence in
     max_iter, or a non-finite residual) or NOT_POSITIVE_DEFINITE.
     """
-    u_n, v_n, Kfu_n, g0, z0 = c.u, c.v, c.Kfu, c.g, c.z
+    # the tuples' fields read once: an attribute read in a loop is an array reference taken and
+    # dropped per pass (reference counting the compiler then has to prune)
+    u_n, v_n, Kfu_n, g0, z0, tau0, psi0, f_ext_n = c.u, c.v, c.Kfu, c.g, c.z, c.tau, c.psi, c.f_ext
+    u, v, a, g1, z1, f, Kfu = out.u, out.v, out.a, out.g, out.z, out.f, out.Kfu
+    tau1_q, psi1_q, d_q = out.tau, out.psi, out.diss
     n, nq = u_n.size, ops.w.size
     dt, w = sch.dt, ops.w
     has_C = ops.band_C.shape[0] > 0
     c_v = 1.0 / (dt * (0.5 + sch.theta))
     c_m, c_c = c_v / dt, (0.5 * c_v if has_C else 0.0)
     _constant_part(ops, work, c_m, c_c, 0.5)
-    tau0, psi0 = c.tau, c.psi                               # the committed stress and free energy
     # v = v_n + c_v delta, a = c_m delta, and the residual f_mean - M a - f_mean,int - C (v + v_n)/2
     # is r = b - A delta - B^T (w tau_mean) with b = f_mean - K_faces (u_n + dt v_n / 2) - C v_n
     f_mean, u_pred, b, Ad = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
     band_matvec(ops.band_Kf, v_n, Ad)                       # Ad as scratch for K_faces v_n
     for i in range(n):
-        f_mean[i] = 0.5 * (c.f_ext[i] + f_next[i])
+        f_mean[i] = 0.5 * (f_ext_n[i] + f_next[i])
         u_pred[i] = u_n[i] + dt * v_n[i]
         b[i] = f_mean[i] - Kfu_n[i] - 0.5 * dt * Ad[i]
     if has_C:
@@ -403,7 +412,6 @@ def energy_consistent_step_template(ops, work, p, sch, nt, c, f_next, out):
     delta = np.zeros(n)
     Btau, r, du = np.empty(n), np.empty(n), np.empty(n)
     tau_w, tan2 = np.empty(nq), np.empty(nq)
-    u, g1 = out.u, out.g
     floor = c_m * nt.M_norm * (2.0 * dt * _norm(v_n)) * _INERTIA_ROUNDOFF
     scale = max(_norm(f_mean), _norm(c.f), 1e-300)
     energy0 = 0.0
@@ -414,8 +422,8 @@ def energy_consistent_step_template(ops, work, p, sch, nt, c, f_next, out):
         csr_matvec(ops.B_p, ops.B_i, ops.B_x, u, g1)
         for q in range(nq):
             g = g1[q]
-            tau1, t1, psi1, d = point(p, q, g0[q], g, z0, out.z)
-            out.tau[q], out.psi[q], out.diss[q] = tau1, psi1, d
+            tau1, t1, psi1, d = point(p, q, g0[q], g, z0, z1)
+            tau1_q[q], psi1_q[q], d_q[q] = tau1, psi1, d
             tm, tan_m = _mean_point(g0[q], g, tau0[q], tau1, t1, psi0[q], psi1, d, MEAN_REL)
             tan2[q] = 2.0 * tan_m
             tau_w[q] = w[q] * tm
@@ -432,11 +440,11 @@ def energy_consistent_step_template(ops, work, p, sch, nt, c, f_next, out):
             return NOT_CONVERGED
         if _converged(it, rnorm, scale, floor, nt, du, r, energy0):
             for i in range(n):
-                out.v[i] = v_n[i] + c_v * delta[i]
-                out.a[i] = c_m * delta[i]
-            band_matvec(ops.band_Kf, u, out.Kfu)
+                v[i] = v_n[i] + c_v * delta[i]
+                a[i] = c_m * delta[i]
+            band_matvec(ops.band_Kf, u, Kfu)
             for i in range(n):
-                out.f[i] = 0.5 * (Kfu_n[i] + out.Kfu[i]) + Btau[i]
+                f[i] = 0.5 * (Kfu_n[i] + Kfu[i]) + Btau[i]
             return it - 1
         if not _correct(ops, work, it, rnorm, r_prev, nt, 0.5, tan2, r, du, delta):
             return NOT_POSITIVE_DEFINITE
@@ -456,7 +464,9 @@ def hht_step_template(ops, work, p, sch, nt, c, f_next, out):
     c_m M + c_c C + (1 + alpha) K_t with c_m = 1/(beta dt^2), c_c = (1 + alpha) gamma/(beta dt);
     tolerance relative to the largest of |M a|, |f_int|, |f_alpha|, |f_n|.
     """
-    u_n, v_n, a_n, g0, z0 = c.u, c.v, c.a, c.g, c.z
+    u_n, v_n, a_n, g0, z0, f_n, f_ext_n = c.u, c.v, c.a, c.g, c.z, c.f, c.f_ext
+    u, v, a, g1, z1, f, Kfu = out.u, out.v, out.a, out.g, out.z, out.f, out.Kfu
+    tau1_q, psi1_q, d_q = out.tau, out.psi, out.diss
     n, nq = u_n.size, ops.w.size
     dt, al, be, ga, w = sch.dt, sch.alpha, sch.beta, sch.gamma, ops.w
     has_C = ops.band_C.shape[0] > 0
@@ -466,12 +476,12 @@ def hht_step_template(ops, work, p, sch, nt, c, f_next, out):
     _constant_part(ops, work, c_m, c_c, c_k)
     f_alpha, hist, step_u, tmp = np.empty(n), np.zeros(n), np.empty(n), np.zeros(n)
     for i in range(n):
-        f_alpha[i] = (1.0 + al) * f_next[i] - al * c.f_ext[i]
+        f_alpha[i] = (1.0 + al) * f_next[i] - al * f_ext_n[i]
     if al != 0.0:
         if has_C:
             band_matvec(ops.band_C, v_n, tmp)
         for i in range(n):
-            hist[i] = -al * (c.f[i] + tmp[i])
+            hist[i] = -al * (f_n[i] + tmp[i])
     for i in range(n):
         step_u[i] = dt * v_n[i]
         tmp[i] = abs(step_u[i]) + dt * abs(v_n[i])
@@ -479,9 +489,8 @@ def hht_step_template(ops, work, p, sch, nt, c, f_next, out):
     band_matvec(ops.band_M, tmp, Ma)
     # round-off of the inertia term c_m M (du - dt v_n), the usual limit at small dt
     inertia_floor = c_m * _norm(Ma) * _INERTIA_ROUNDOFF
-    f_n_norm, f_alpha_norm = _norm(c.f), _norm(f_alpha)
+    f_n_norm, f_alpha_norm = _norm(f_n), _norm(f_alpha)
     tau_w, tangent = np.empty(nq), np.empty(nq)
-    u, v, a, g1, f = out.u, out.v, out.a, out.g, out.f
     energy0 = 0.0
     r_prev = 0.0
     for it in range(1, nt.max_iter + 1):
@@ -491,17 +500,17 @@ def hht_step_template(ops, work, p, sch, nt, c, f_next, out):
             v[i] = v_n[i] + dt * ((1.0 - ga) * a_n[i] + ga * a[i])
         csr_matvec(ops.B_p, ops.B_i, ops.B_x, u, g1)
         for q in range(nq):
-            tau1, t1, psi1, d = point(p, q, g0[q], g1[q], z0, out.z)
-            out.tau[q], out.psi[q], out.diss[q] = tau1, psi1, d
+            tau1, t1, psi1, d = point(p, q, g0[q], g1[q], z0, z1)
+            tau1_q[q], psi1_q[q], d_q[q] = tau1, psi1, d
             tangent[q] = t1
             tau_w[q] = w[q] * tau1
         csr_matvec(ops.Bt_p, ops.Bt_i, ops.Bt_x, tau_w, Btau)
-        band_matvec(ops.band_Kf, u, out.Kfu)
+        band_matvec(ops.band_Kf, u, Kfu)
         band_matvec(ops.band_M, a, Ma)
         if has_C:
             band_matvec(ops.band_C, v, Cv)
         for i in range(n):
-            f[i] = out.Kfu[i] + Btau[i]
+            f[i] = Kfu[i] + Btau[i]
             r[i] = f_alpha[i] - Ma[i] - (1.0 + al) * (f[i] + Cv[i]) - hist[i]
         rnorm = _norm(r)
         if not math.isfinite(rnorm):
@@ -535,9 +544,13 @@ def run_template(ops, work, p, sch, nt, forces, c, acc, dissipated0, iperm, poin
     """
     n, nq, m = c.u.size, ops.w.size, rec.newton.size
     has_C, has_f = ops.band_C.shape[0] > 0, forces.shape[0] > 0
-    w = ops.w
+    w, theta = ops.w, sch.theta
     t = StepState(np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n),
                   np.empty(nq), np.empty_like(c.z), np.empty(nq), np.empty(nq), np.empty(nq))
+    # the tuples' fields read once (see energy_consistent_step_template)
+    cu, cv, ca, cf, cfe, cMv, cKfu, cg, cz, cdiss, cpsi, ctau = c
+    tu, tv, ta, tf, _, tMv, tKfu, tg, tz, tdiss, tpsi, ttau = t
+    rec_u, rec_gamma, rec_tau, rec_energy, rec_newton = rec
     f_next, vm, Cvm = np.zeros(n), np.empty(n), np.empty(n)
     for k in range(m):
         if has_f:
@@ -548,58 +561,70 @@ def run_template(ops, work, p, sch, nt, forces, c, acc, dissipated0, iperm, poin
         # energy accounts, as Newmark.step
         work_in, visc, alg = 0.0, 0.0, 0.0
         for i in range(n):
-            work_in += (t.u[i] - c.u[i]) * (0.5 * (c.f_ext[i] + f_next[i]))
+            work_in += (tu[i] - cu[i]) * (0.5 * (cfe[i] + f_next[i]))
         if has_C:
             for i in range(n):
-                vm[i] = 0.5 * (c.v[i] + t.v[i])
+                vm[i] = 0.5 * (cv[i] + tv[i])
             band_matvec(ops.band_C, vm, Cvm)
             for i in range(n):
-                visc += (t.u[i] - c.u[i]) * Cvm[i]
-        band_matvec(ops.band_M, t.v, t.Mv)
-        if sch.theta != 0.0:
+                visc += (tu[i] - cu[i]) * Cvm[i]
+        band_matvec(ops.band_M, tv, tMv)
+        if theta != 0.0:
             for i in range(n):
-                alg += (t.v[i] - c.v[i]) * (t.Mv[i] - c.Mv[i])
+                alg += (tv[i] - cv[i]) * (tMv[i] - cMv[i])
         kin, el, dis = 0.0, 0.0, 0.0
         for i in range(n):
-            kin += t.v[i] * t.Mv[i]
-            el += t.u[i] * t.Kfu[i]
+            kin += tv[i] * tMv[i]
+            el += tu[i] * tKfu[i]
         for q in range(nq):
-            c.diss[q] += t.diss[q]
-            el += 2.0 * w[q] * t.psi[q]
-            dis += w[q] * c.diss[q]
+            cdiss[q] += tdiss[q]
+            el += 2.0 * w[q] * tpsi[q]
+            dis += w[q] * cdiss[q]
         acc[WORK_IN] += work_in
         acc[VISCOUS] += visc
-        acc[ALGORITHMIC] += sch.theta * alg
+        acc[ALGORITHMIC] += theta * alg
         acc[KINETIC], acc[ELASTIC], acc[DISSIPATED] = 0.5 * kin, 0.5 * el, dis - dissipated0
         # commit
         for i in range(n):
-            c.u[i], c.v[i], c.a[i], c.f[i] = t.u[i], t.v[i], t.a[i], t.f[i]
-            c.f_ext[i], c.Mv[i], c.Kfu[i] = f_next[i], t.Mv[i], t.Kfu[i]
-        _copy(t.g, c.g)
+            cu[i], cv[i], ca[i], cf[i] = tu[i], tv[i], ta[i], tf[i]
+            cfe[i], cMv[i], cKfu[i] = f_next[i], tMv[i], tKfu[i]
+        _copy(tg, cg)
         for q in range(nq):
-            for j in range(c.z.shape[1]):
-                c.z[q, j] = t.z[q, j]
-        _copy(t.psi, c.psi)
-        _copy(t.tau, c.tau)
+            for j in range(cz.shape[1]):
+                cz[q, j] = tz[q, j]
+        _copy(tpsi, cpsi)
+        _copy(ttau, ctau)
         for i in range(n):
-            rec.u[k, i] = t.u[uint64(iperm[i])]
+            rec_u[k, i] = tu[uint64(iperm[i])]
         if point_q >= 0:
-            rec.gamma[k] = t.g[point_q]
-            rec.tau[k] = t.tau[point_q]
-        _copy(acc, rec.energy[k])
-        rec.newton[k] = it
+            rec_gamma[k] = tg[point_q]
+            rec_tau[k] = ttau[point_q]
+        _copy(acc, rec_energy[k])
+        rec_newton[k] = it
     return m, 0
+
+
+def update_template(p, g0, g1, z0, z1, tau, tangent, psi, diss):
+    """Every core point q from g0[q] to g1[q] (one increment each) by the bound ``point`` kernel:
+    its stress, tangent, free energy density and the dissipation density of the increment into
+    tau, tangent, psi, diss (nq,), the new internal variables into z1 (nq, n_internal); z0 is read
+    only. The internal force of a state (``CoreBeam.internal``) without a second compiled copy of
+    the law (its ``update`` kernel)."""
+    for q in range(g1.size):
+        tau[q], tangent[q], psi[q], diss[q] = point(p, q, g0[q], g1[q], z0, z1)
 
 
 # ---------------------------------------------------------------------------------------------
 # one compiled stepper per law kind
 class Stepper(NamedTuple):
     """The compiled steps and runs of one law kind: ``step[scheme]`` and ``run[scheme]`` for scheme
-    in ("energy-consistent", "hht") (signatures of the templates above)."""
+    in ("energy-consistent", "hht") (signatures of the templates above), and ``update``
+    (``update_template``)."""
 
     name: str
     step: dict
     run: dict
+    update: Any
 
 
 _STEPPERS: dict = {}
@@ -626,15 +651,16 @@ def _kernel_sources(fn) -> str:
     return h.hexdigest()[:10]
 
 
-def _bind(template, name: str, **bound):
-    """``template`` compiled (njit, cache=True) with ``bound`` as its globals, under the name
-    ``name`` (its cache file's name: one per law kind and kernel source)."""
+def _bind(template, name: str, python: bool = True, **bound):
+    """``template`` compiled (njit, KERNEL) with ``bound`` as its globals, under the name ``name``
+    (its cache file's name: one per law kind and kernel source); ``python=False``: callable from
+    compiled code only (no CPython wrapper)."""
     g = dict(template.__globals__)
     g.update(bound)
     fn = types.FunctionType(template.__code__, g, name, template.__defaults__)
     fn.__qualname__ = name
     fn.__doc__ = template.__doc__
-    return njit(cache=True)(fn)
+    return njit(**KERNEL, no_cpython_wrapper=not python)(fn)
 
 
 def make_stepper(law) -> Stepper:
@@ -651,6 +677,11 @@ def make_stepper(law) -> Stepper:
         steps, runs = {}, {}
         for scheme, (stem, template) in _TEMPLATES.items():
             steps[scheme] = _bind(template, f"{stem}_step-{tag}", point=kernel.point)
-            runs[scheme] = _bind(run_template, f"{stem}_run-{tag}", step=steps[scheme])
-        _STEPPERS[key] = Stepper(kernel.name, steps, runs)
+            # the run calls a copy without the CPython wrapper (which unboxes five tuples of arrays:
+            # a fifth of the step's code); ``steps[scheme]`` compiles only where Python calls it
+            # (CoreBeam.step: a step that needs halving), compilation being lazy
+            in_run = _bind(template, f"{stem}_step_in_run-{tag}", python=False, point=kernel.point)
+            runs[scheme] = _bind(run_template, f"{stem}_run-{tag}", step=in_run)
+        update = _bind(update_template, f"update-{tag}", point=kernel.point)
+        _STEPPERS[key] = Stepper(kernel.name, steps, runs, update)
     return _STEPPERS[key]

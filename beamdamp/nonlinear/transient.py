@@ -399,7 +399,7 @@ def simulate(core, u0, v0, force, dt: float, n_steps: int, alpha: float = -0.05,
         h.energy[j] = [getattr(nm.acc, x) for x in RECORDED]
         if point is not None:
             h.gamma_point[j] = nm.state.gamma[point]
-            h.tau_point[j] = np.ravel(law.update(nm.state, nm.state.gamma, check=False)[0])[point]
+            h.tau_point[j] = np.ravel(law.stress(nm.state))[point]
 
     marks = sorted(set().union(*(r.stops(n_steps) for r in recorders)) | {n_steps})
     at_mark = set(marks)

@@ -434,7 +434,8 @@ def _row(amp, lam, pm, iterations, factorisations=0) -> dict:
 
 def granular_core(scene, model) -> GranularCore2D:
     """The ``GranularCore2D`` of a scene's ``plane2d`` model: its core law, the bulk modulus of
-    ``beamdamp.plane2d.scene.core_bulk_modulus`` and ``model.pressure_coupling``."""
+    ``beamdamp.plane2d.scene.core_bulk_modulus`` and ``model.pressure_coupling``.
+    Example: ``granular_core(scene, MODELS["plane2d"].build(scene)).amplitude_curves([1e-4])``."""
     from beamdamp.plane2d.scene import core_bulk_modulus
 
     return GranularCore2D(model, scene.core.law, core_bulk_modulus(scene),
@@ -446,7 +447,8 @@ def write_amplitude_series(outdir, core: GranularCore2D, curves: dict) -> list:
     ``curves`` ({mode: rows with "shape"}, the converged shape scaled to the amplitude, m) and
     ``outdir/amplitudes.pvd`` (timestep: the amplitude, m): the 2D mesh displaced by that shape
     with the fields of ``GranularCore2D.cell_fields`` (stresses, p and dissipation density of the
-    vibration from the core's point moduli; gamma_eq, the pressures, G', G'')."""
+    vibration from the core's point moduli; gamma_eq, the pressures, G', G'').
+    Example: ``write_amplitude_series("out", core, {1: core.amplitude_curves([1e-4])[0]})``."""
     from pathlib import Path
 
     from beamdamp.output.vtk import write_plane2d_vtu

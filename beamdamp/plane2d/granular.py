@@ -112,7 +112,8 @@ class GranularCore2D:
     ``bulk_modulus`` K (Pa): point strains, the law's moduli, the core stiffness assembled from
     per-point values, and the equivalent-linear curves (module docstring for the equations).
 
-    ``law``: a law with ``complex_modulus(gamma_a)`` at its own pressure P (Pa) and ``G_T``;
+    ``law``: a law with ``complex_modulus(gamma_a)`` at its own pressure P (Pa) (its small-strain
+    modulus ``G_small``: G_T of a Dahl law, ``beamdamp.nonlinear.transient.small_amplitude_modulus``);
     ``pressure_coupling`` (bool): the law's pressure moves with the local volumetric strain,
     p = P + dp, dp = -K tr eps, in the law's response ``constitutive.pressure`` (a Dahl law only).
 
@@ -126,7 +127,10 @@ class GranularCore2D:
         if pressure_coupling and not hasattr(law, "mu_D"):
             raise ValueError("model.pressure_coupling = true needs a core law with a friction limit mu_D P (a Dahl "
                              f"law: models dahl, granular, or a file holding one); got {type(law).__name__}")
+        from beamdamp.nonlinear.transient import small_amplitude_modulus
+
         self.model, self.law, self.K = model, law, K
+        self.G_small = float(small_amplitude_modulus(law, 1)[0])
         self.pressure_coupling = bool(pressure_coupling)
         self.P0 = float(getattr(law, "P", float("nan")))
         ops = point_operators(model, model.core)
@@ -184,7 +188,7 @@ class GranularCore2D:
         consistent)."""
         s = self.point_strains(u)
         plane = self.model.plane
-        G_prev = np.full(self.w.shape, complex(self.law.G_T)) if G_q is None else np.asarray(G_q)
+        G_prev = np.full(self.w.shape, complex(self.G_small)) if G_q is None else np.asarray(G_q)
         if plane == "strain":
             e_yy = np.zeros_like(s["e_xx"])
         else:                                    # sigma_yy = lam3 tr eps + 2 G e_yy = 0
@@ -300,7 +304,7 @@ class GranularCore2D:
         if min(modes) < 1:
             raise ValueError(f"modes must be >= 1 (got {modes})")
         if start is None:
-            start = solve_modes(self.model, max(modes), G_core=float(self.law.G_T))
+            start = solve_modes(self.model, max(modes), G_core=self.G_small)
         M = self.M
         cpu = {"moduli": 0.0, "rayleigh": 0.0, "factorisation": 0.0, "solve": 0.0}
         out = []

@@ -78,10 +78,11 @@ def plane2d_layers(scene) -> list[Layer]:
 
     tables = {which: scene.raw.get("layers", {}).get(which, {}) for which in ("bottom", "core", "top")}
     core_path = _material_path(scene.layers, "core", tables)
-    granular = is_nonlinear(scene.core.law)
+    # the Dahl family (a friction limit mu_D P): the materials that take a bulk modulus K
+    granular = is_nonlinear(scene.core.law) and hasattr(scene.core.law, "mu_D")
     if scene.core.model not in LINEAR_CORES and not granular:
         raise ValueError(f"{core_path}: plane2d supports elastic, viscoelastic and granular (Dahl-family) cores "
-                         f"(model = {scene.core.model!r})")
+                         f"(model = {scene.core.model!r}: beam1d)")
     layers = []
     for which in ("bottom", "core", "top"):
         material, path = scene.materials[scene.layers[which].material], _material_path(scene.layers, which, tables)

@@ -205,3 +205,13 @@ def test_dissipation_density_of_gamma_eq_is_the_stiffness_loss(plane):
     cells = core.cell_fields(u, np.full(core.w.shape, core.law.G))
     assert cells["pressure_min"][model.element_layer == 1] == pytest.approx(3e4 - np.asarray(
         [np.average(d, weights=w) for d, w in zip(pm["dp"].reshape(-1, 9), core.w.reshape(-1, 9))]), rel=1e-12)
+
+
+def test_a_masing_core_is_refused_naming_beam1d():
+    import beamdamp
+
+    raw = tomllib.loads((EXAMPLE.parent / "iwan_cantilever.toml").read_text())
+    raw["model"] = {"kind": "plane2d", "elements": 12, "layer_elements": [1, 2, 1]}
+    raw["analysis"] = {"type": "modal", "modes": 1, "amplitudes": [1e-4]}
+    with pytest.raises(ValueError, match="Dahl-family.*beam1d"):
+        beamdamp.run(raw)

@@ -144,7 +144,7 @@ def core_material_warnings(scene: Scene, result: dict) -> list[str]:
 
 
 def _run(scene: Scene, outdir: Path, log) -> dict:
-    from beamdamp.output.summary import header_line, write_summary
+    from beamdamp.output.summary import header_line, model_choice_line, write_summary
 
     calibration = None
     if getattr(scene.core, "params", {}).get("calibration") == "dem":
@@ -157,6 +157,9 @@ def _run(scene: Scene, outdir: Path, log) -> dict:
         scene = calibrate_scene(scene, log)
         calibration = scene.core.params["calibration_record"]
     t0 = time.perf_counter()
+    choice, choice_warnings = None, []
+    if MODELS[scene.model["kind"]].choose is not None:      # kind = "auto": the validity map picks the kind
+        scene, choice, choice_warnings = MODELS[scene.model["kind"]].choose(scene)
     beam = MODELS[scene.model["kind"]].build(scene)
     if not isinstance(beam, BeamModel):
         raise TypeError(f"model kind {scene.model['kind']!r} built a {type(beam).__name__}, which lacks members of "
@@ -165,6 +168,8 @@ def _run(scene: Scene, outdir: Path, log) -> dict:
     model = header_model(beam)
     if log is not None:
         log(header_line(scene.name, scene.analysis["type"], model))
+        if choice is not None:
+            log(model_choice_line(choice))
     result = ANALYSES[scene.analysis["type"]].run(scene, beam, outdir)
     t2 = time.perf_counter()
     from beamdamp import __version__
@@ -179,7 +184,9 @@ def _run(scene: Scene, outdir: Path, log) -> dict:
         "timings_s": {"assembly": t1 - t0, "analysis": t2 - t1},
         "beamdamp_version": __version__,
     }
-    warnings = list(summary.get("warnings", []) or []) + core_material_warnings(scene, result)
+    if choice is not None:
+        summary["fidelity"]["model_choice"] = choice
+    warnings = choice_warnings + list(summary.get("warnings", []) or []) + core_material_warnings(scene, result)
     if warnings:
         summary["warnings"] = warnings
     # which material and model the core law came from, whatever the analysis reported

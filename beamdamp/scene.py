@@ -45,6 +45,7 @@ PLUGIN_MODULES: list[str] = [
     "beamdamp.nonlinear.transient",
     "beamdamp.nonlinear.analyses",
     "beamdamp.plane2d.scene",
+    "beamdamp.plane2d.auto",
 ]
 
 REQUIRED = object()
@@ -164,11 +165,14 @@ class MaterialModel:
 
 @dataclass(frozen=True)
 class ModelKind:
-    """``build(scene) -> beam`` (e.g. ``Beam1D``); ``keys`` of the ``[model]`` table besides ``kind``."""
+    """``build(scene) -> beam`` (a ``beamdamp.model.BeamModel``); ``keys`` of the ``[model]`` table
+    besides ``kind``; ``choose(scene) -> (scene, record, warnings)`` for a kind that picks another
+    (``auto``): the scene with the chosen kind's ``[model]`` table, what was chosen and why."""
 
     keys: dict[str, Key]
     build: Callable[..., Any]
     doc: str = ""
+    choose: Callable[..., Any] | None = None
 
 
 @dataclass
@@ -190,8 +194,8 @@ def register_material_model(name: str, keys: dict[str, Key], build, doc: str = "
     MATERIAL_MODELS[name] = MaterialModel(keys, build, doc)
 
 
-def register_model(name: str, keys: dict[str, Key], build, doc: str = "") -> None:
-    MODELS[name] = ModelKind(keys, build, doc)
+def register_model(name: str, keys: dict[str, Key], build, doc: str = "", choose=None) -> None:
+    MODELS[name] = ModelKind(keys, build, doc, choose)
 
 
 def register_analysis(name: str, keys: dict[str, Key], run, doc: str = "") -> None:

@@ -190,6 +190,15 @@ def _files_line(files: list[str]) -> str:
     return ", ".join(top + [f"{d}/ ({n} files)" for d, n in folders.items()])
 
 
+def model_choice_line(choice: dict) -> str:
+    """The printout's line for ``fidelity.model_choice`` (``[model] kind = "auto"``)."""
+    text = f"model choice: {choice.get('choice')} (kind = auto): {choice.get('reason')}"
+    err = choice.get("expected_error") or {}
+    if err.get("source"):
+        text += f"; expected error of beam1d from the {err['source']}"
+    return text
+
+
 def header_line(scene: str | None, analysis: str | None, model: dict) -> str:
     """The first line of the printout (also printed before the analysis starts)."""
     m = model
@@ -203,6 +212,8 @@ def headline(summary: dict, outdir: str | Path | None = None) -> list[str]:
     s = summary
     lines = [header_line(s.get("scene"), s.get("analysis"), s.get("model", {})),
              _law_line(s.get("law", {})), _fidelity_line(s.get("fidelity", {}))]
+    if (s.get("fidelity") or {}).get("model_choice"):
+        lines.insert(1, model_choice_line(s["fidelity"]["model_choice"]))
     lines += _ANALYSIS_LINES.get(s.get("analysis"), lambda _: [])(s)
     for w in s.get("warnings", []) or []:
         lines.append(f"warning: {w}")

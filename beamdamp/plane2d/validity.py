@@ -160,12 +160,16 @@ class ValidityMap:
         m = int(np.clip(mode, 1, self.n_modes))
         if mode > self.n_modes:
             outside.append(f"mode {mode} above the map's {self.n_modes} flexural modes")
-        coords = [np.log10(self.axes[n]) if n != "nu_c" else self.axes[n] for n in MAP_AXES]
-        mesh = np.meshgrid(*[np.log10(p) if n != "nu_c" else p for n, p in zip(MAP_AXES, point)], indexing="ij")
+        # axes of one value (a map measured at one h_f/L, say) drop out: the value is that slice's
+        keep = [j for j, n in enumerate(MAP_AXES) if self.axes[n].size > 1]
+        scale = [np.log10 if n != "nu_c" else np.asarray for n in MAP_AXES]
+        coords = [scale[j](self.axes[MAP_AXES[j]]) for j in keep]
+        mesh = np.meshgrid(*[scale[j](point[j]) for j in keep], indexing="ij")
         xi = np.column_stack([c.ravel() for c in mesh])
         out = {}
         for key, table in (("frequency", self.frequency), ("loss_factor", self.loss_factor)):
             logs = np.log10(np.maximum(np.abs(table[..., m - 1]), _FLOOR))
+            logs = logs[tuple(slice(None) if j in keep else 0 for j in range(len(MAP_AXES)))]
             values = 10 ** RegularGridInterpolator(coords, logs)(xi)
             out[key] = float(values.max())
         out["outside"] = outside

@@ -1,0 +1,182 @@
+"""The validity map as data (beamdamp/plane2d/validity_map.json): its interpolation, its committed
+numbers regenerated, and ``[model] kind = "auto"`` choosing beam1d or plane2d from it."""
+
+import copy
+import itertools
+import json
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import beamdamp
+from beamdamp.output.summary import headline
+from beamdamp.plane2d.validity import MAP_AXES, MAP_FILE, MAP_FORMAT, MAP_SETTINGS, ValidityMap, load_map, map_point
+
+ROOT = Path(__file__).resolve().parents[2]
+EXAMPLE = ROOT / "examples" / "plane2d_thick_core.toml"
+
+
+def synthetic_map(settings=MAP_SETTINGS):
+    """A map whose log10|error| is linear in (log h, log g, nu, log hf) and in the mode number:
+    the interpolation must reproduce it exactly between grid points."""
+    axes = {"h_c/L": [0.01, 0.1], "G_c/E_f": [1e-6, 1e-5, 1e-4], "nu_c": [0.3, 0.49], "h_f/L": [0.0025, 0.01]}
+
+    def log_err(h, g, nu, hf, n):
+        return -1 + 1.5 * np.log10(h / 0.1) - 1.2 * np.log10(g / 1e-6) - 2 * (nu - 0.3) + 0.5 * np.log10(hf / 0.01) + 0.3 * n
+
+    rows = [{"h_c/L": h, "G_c/E_f": g, "nu_c": nu, "h_f/L": hf,
+             "frequency_error": [0.1 * 10 ** log_err(h, g, nu, hf, n) for n in range(1, 5)],
+             "loss_factor_error": [-(10 ** log_err(h, g, nu, hf, n)) for n in range(1, 5)]}
+            for h, g, nu, hf in itertools.product(*axes.values())]
+    data = {"format": MAP_FORMAT, "provenance": {"runs": []}, "settings": settings, "axes": axes, "rows": rows}
+    return ValidityMap.from_dict(data), log_err
+
+
+def test_interpolation_is_exact_for_a_log_linear_map():
+    vmap, log_err = synthetic_map()
+    e = vmap.expected(0.03, 3e-6, 0.4, 0.005, mode=3)
+    assert e["loss_factor"] == pytest.approx(10 ** log_err(0.03, 3e-6, 0.4, 0.005, 3), rel=1e-12)
+    assert e["frequency"] == pytest.approx(0.1 * 10 ** log_err(0.03, 3e-6, 0.4, 0.005, 3), rel=1e-12)
+    assert e["outside"] == []
+    # nu_c not given: the largest over the map's nu_c (here nu = 0.3)
+    assert vmap.expected(0.03, 3e-6, None, 0.005, 3)["loss_factor"] == pytest.approx(
+        10 ** log_err(0.03, 3e-6, 0.3, 0.005, 3), rel=1e-12)
+    # outside: the nearest grid value, and which parameter is out
+    out = vmap.expected(0.3, 3e-6, 0.4, 0.005, mode=6)
+    assert out["loss_factor"] == pytest.approx(10 ** log_err(0.1, 3e-6, 0.4, 0.005, 4), rel=1e-12)
+    assert any("h_c/L" in o for o in out["outside"]) and any("mode 6" in o for o in out["outside"])
+
+
+def test_a_map_with_missing_points_is_refused():
+    vmap, _ = synthetic_map()
+    data = {"format": MAP_FORMAT, "settings": MAP_SETTINGS, "axes": {k: list(v) for k, v in vmap.axes.items()},
+            "rows": []}
+    with pytest.raises(ValueError, match="missing"):
+        ValidityMap.from_dict(data)
+    with pytest.raises(ValueError, match="format"):
+        ValidityMap.from_dict({**data, "format": "other/1"})
+
+
+def test_committed_map_regenerates():
+    """One grid point of the committed map recomputed (beam1d against the exact strip): the
+    numbers in the file are what the code gives, and the file says how it was made."""
+    data = json.loads(MAP_FILE.read_text())
+    runs = data["provenance"]["runs"]
+    assert runs and all(len(r["commit"]) == 40 and r["command"].startswith("python benchmarks/validity_beam1d.py")
+                        for r in runs)
+    assert data["settings"] == MAP_SETTINGS
+    point = {"h_c/L": 0.01, "G_c/E_f": 3e-6, "nu_c": 0.3, "h_f/L": 0.005}
+    row = next(r for r in data["rows"] if all(np.isclose(r[k], v) for k, v in point.items()))
+    err = map_point(*(point[k] for k in MAP_AXES))
+    assert err.frequency == pytest.approx(row["frequency_error"], abs=1e-9)
+    assert err.loss_factor == pytest.approx(row["loss_factor_error"], abs=1e-9)
+    assert load_map().expected(*(point[k] for k in MAP_AXES), mode=3)["loss_factor"] == pytest.approx(
+        abs(row["loss_factor_error"][2]), rel=1e-9)
+
+
+# ---------------------------------------------------------------- kind = "auto"
+def auto_scene(**model) -> dict:
+    with open(EXAMPLE, "rb") as handle:
+        data = tomllib.load(handle)
+    data["model"] = {"kind": "auto", **model}
+    data["output"] = {"vtk": False, "plots": False}
+    return data
+
+
+def choice_of(data: dict):
+    from beamdamp.plane2d.auto import choose_kind
+
+    return choose_kind(beamdamp.scene.scene_from_dict(data))
+
+
+def test_auto_picks_plane2d_for_the_thick_soft_core():
+    """The issue's thick soft core (h_c/L = 0.1, G_c/E_f = 2.9e-6), 3 modes: the map expects beam1d's
+    eta of flexural mode 3 ~ 30 % off (directly measured: 33.7 %, docs/plane2d.md), > 2 %: plane2d;
+    summary.json model.kind "plane2d", the choice, reason and expected error in the summary and
+    the printout."""
+    data = auto_scene()
+    data["analysis"]["modes"] = 3
+    summary = beamdamp.run(data)
+    assert summary["model"]["kind"] == "plane2d"
+    choice = summary["fidelity"]["model_choice"]
+    expected = load_map().expected(0.1, 0.2e6 / 70e9, 0.45, 0.005, mode=3)
+    assert choice["choice"] == "plane2d" and choice["eta_tolerance"] == 0.02
+    assert choice["expected_error"]["loss_factor"] == pytest.approx(expected["loss_factor"], rel=1e-12)
+    assert 0.2 < choice["expected_error"]["loss_factor"] < 0.45          # the direct value: 0.337
+    assert "> eta_tolerance" in choice["reason"] and "validity map" in choice["expected_error"]["source"]
+    lines = headline(summary)
+    assert lines[1].startswith("model choice: plane2d (kind = auto)") and "flexural mode 3" in lines[1]
+    assert not summary.get("warnings")                     # inside the map (h_f/L = 0.005 is on it)
+
+
+def test_auto_keeps_beam1d_where_the_map_allows_it():
+    """A thin core (0.5 mm, G = 1 MPa): beam1d, its expected error stated; and the thick core's
+    first two modes: the map expects 4.4 % at mode 2 (directly measured: 4.5 %, docs/plane2d.md), so
+    plane2d at the default 2 % and beam1d with eta_tolerance = 0.05."""
+    data = auto_scene()
+    data["layers"]["core"]["thickness"] = 0.5e-3
+    data["materials"]["foam"]["G"] = 1e6
+    data["analysis"]["modes"] = 4
+    summary = beamdamp.run(data)
+    assert summary["model"]["kind"] == "beam1d"
+    choice = summary["fidelity"]["model_choice"]
+    assert choice["choice"] == "beam1d" and choice["expected_error"]["loss_factor"] < 0.02
+    assert "<= eta_tolerance" in choice["reason"]
+    data = auto_scene(eta_tolerance=0.05)
+    data["analysis"]["modes"] = 2
+    scene, record, warnings = choice_of(data)
+    assert scene.model["kind"] == "beam1d" and 0.035 < record["expected_error"]["loss_factor"] < 0.05
+    data["model"]["eta_tolerance"] = 0.02
+    assert choice_of(data)[0].model["kind"] == "plane2d"
+
+
+def test_auto_outside_the_map_warns():
+    data = auto_scene()
+    data["layers"]["core"]["thickness"] = 40e-3          # h_c/L = 0.2, above the map's 0.1
+    data["analysis"]["modes"] = 6                        # above its 4 flexural modes
+    scene, record, warnings = choice_of(data)
+    assert scene.model["kind"] == "plane2d"
+    assert any("outside the validity map" in w and "h_c/L" in w and "mode 6" in w for w in warnings)
+
+
+@pytest.mark.parametrize("change, kind, text", [
+    ({"analysis": {"type": "modal", "modes": 3, "mse": True}}, "beam1d", "analysis.mse"),
+    ({"model": {"kind": "auto", "fidelity": "linear"}}, "beam1d", "fidelity = 'linear'"),
+])
+def test_auto_keeps_beam1d_where_plane2d_does_not_answer(change, kind, text):
+    data = auto_scene()
+    data.update(change)
+    scene, record, warnings = choice_of(data)
+    assert scene.model["kind"] == kind and text in record["reason"]
+    if "mse" in text:          # the map expects beam1d to miss the tolerance: said
+        assert any("kept beam1d" in w for w in warnings)
+
+
+def test_auto_frf_counts_the_modes_below_f_max():
+    data = auto_scene()
+    data["analysis"] = {"type": "frf", "f_min": 10.0, "f_max": 60.0}
+    scene, record, _ = choice_of(data)                      # only mode 1 (42 Hz): ~0.6 %
+    assert scene.model["kind"] == "beam1d" and record["expected_error"]["mode"] == 1
+    data["analysis"]["f_max"] = 300.0                        # 42, 125, 252 Hz and the 290 Hz axial mode
+    scene, record, _ = choice_of(data)
+    assert scene.model["kind"] == "plane2d" and record["expected_error"]["mode"] == 4
+
+
+@pytest.mark.parametrize("change, key", [
+    ({"model": {"kind": "auto", "eta_tolerance": 0.0}}, "model.eta_tolerance"),
+    ({"model": {"kind": "auto", "eta_tolerance": 2.0}}, "model.eta_tolerance"),
+])
+def test_auto_refusals(change, key):
+    data = auto_scene()
+    data.update(change)
+    with pytest.raises(ValueError, match=key.replace(".", r"\.")):
+        beamdamp.run(data)
+
+
+def test_auto_needs_nu_when_it_picks_plane2d():
+    data = auto_scene()
+    del data["materials"]["foam"]["nu"]
+    with pytest.raises(ValueError, match=r"materials\.foam\.nu is required: model.kind = \"auto\" picked plane2d"):
+        choice_of(data)

@@ -40,7 +40,9 @@ def _commit() -> tuple[str, bool]:
     def git(*args):
         return subprocess.run(["git", *args], cwd=ROOT, capture_output=True, text=True).stdout.strip()
 
-    return git("rev-parse", "HEAD"), bool(git("status", "--porcelain", "--untracked-files=no"))
+    # dirty: uncommitted changes to the code (docs edited alongside do not change the numbers)
+    return git("rev-parse", "HEAD"), bool(git("status", "--porcelain", "--untracked-files=no", "--",
+                                              "beamdamp", "constitutive", "benchmarks"))
 
 
 def _key(row) -> tuple:
@@ -79,7 +81,8 @@ def main(argv=None) -> None:
               + " | " + ", ".join(f"{100 * v:+.1f}" for v in err.loss_factor) + " |", flush=True)
         run["points"] = run.get("points", 0) + 1
         run["cpu_s"] = round(time.process_time() - c0, 1)
-        _write(args.out, axes, rows, runs + [run])
+        seen = {_key(r) for r in rows}          # an interrupted run keeps the points not yet visited
+        _write(args.out, axes, rows + [r for k, r in known.items() if k not in seen], runs + [run])
     _write(args.out, axes, rows, runs + ([run] if run.get("points") else []))
     vmap = load_map(args.out)
     rows.sort(key=_key)

@@ -6,9 +6,10 @@ the lowest root of wavenumber n pi/L, the 1D one its n-th bending mode. The rela
 
     df_n = f_1D / f_exact - 1,        deta_n = eta_1D / eta_exact - 1
 
-are what the validity map (docs/plane2d.md, ``benchmarks/validity_beam1d.py``) tabulates, and what
-``fidelity = "auto"`` can ask for a scene's own sandwich (the simply supported equivalent: the error
-of the kinematics, whatever the support).
+are what the validity map (docs/plane2d.md, ``benchmarks/validity_beam1d.py``) tabulates: stored in
+``validity_map.json`` (``ValidityMap``, ``load_map``), which ``[model] kind = "auto"``
+(``beamdamp.plane2d.auto``) reads for a scene's own sandwich (the simply supported equivalent: the
+error of the kinematics, whatever the support).
 
 Example::
 

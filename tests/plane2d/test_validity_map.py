@@ -180,3 +180,14 @@ def test_auto_needs_nu_when_it_picks_plane2d():
     del data["materials"]["foam"]["nu"]
     with pytest.raises(ValueError, match=r"materials\.foam\.nu is required: model.kind = \"auto\" picked plane2d"):
         choice_of(data)
+
+
+def test_map_between_grid_points_against_the_direct_measurement():
+    """The issue's core (G_c/E_f = 2.9e-6, between the grid's 1e-6 and 3e-6; nu_c = 0.45 between 0.3
+    and 0.49), measured directly (beam1d against the exact strip) and read from the map: eta error
+    of flexural modes 2-4 within 10 % of each other (measured: 2-3 %, the map below)."""
+    point = (0.1, 0.2e6 / 70e9, 0.45, 0.005)
+    direct = map_point(*point)
+    vmap = load_map()
+    for n in (2, 3, 4):
+        assert vmap.expected(*point, mode=n)["loss_factor"] == pytest.approx(abs(direct.loss_factor[n - 1]), rel=0.1)

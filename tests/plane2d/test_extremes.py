@@ -3,23 +3,18 @@ plane strain, very thin faces, a core a million times softer than the faces; fin
 against the exact strip, or one line naming the parameter and its limit."""
 
 import copy
-import tomllib
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 import beamdamp
+from .example_scene import example_scene
 from beamdamp.plane2d.exact import Layer, strip_modes, strip_response
 
-EXAMPLE = Path(__file__).resolve().parents[2] / "examples" / "plane2d_thick_core.toml"
 
 
 def scene(**analysis) -> dict:
-    with open(EXAMPLE, "rb") as handle:
-        data = tomllib.load(handle)
-    data["analysis"] = {"type": "modal", "modes": 4, **analysis}
-    data["output"] = {"vtk": False, "plots": False}
+    data = example_scene(analysis={"type": "modal", "modes": 4, **analysis})
     data["model"]["elements"] = 40
     return data
 

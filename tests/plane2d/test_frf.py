@@ -3,27 +3,21 @@ the exact forced response of the simply supported strip (``exact.strip_response`
 in x, the transfer matrix through the thickness, no modes), in beam1d's frf.csv layout."""
 
 import csv
-import tomllib
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 import beamdamp
+from .example_scene import example_scene
 from beamdamp.plane2d.exact import Layer, strip_modes, strip_response
 
-ROOT = Path(__file__).resolve().parents[2]
-EXAMPLE = ROOT / "examples" / "plane2d_thick_core.toml"
 AL = Layer.from_E(1e-3, E=70e9, nu=0.33, density=2700)
 FOAM = Layer(20e-3, G=0.2e6 * (1 + 0.3j), nu=0.45, density=1000)   # the example's core
 
 
 def frf_scene(**analysis) -> dict:
-    with open(EXAMPLE, "rb") as handle:
-        data = tomllib.load(handle)
-    data["analysis"] = {"type": "frf", **analysis}
-    data["output"] = {"vtk": False, "plots": False}
-    return data
+    return example_scene(analysis={"type": "frf", **analysis})
 
 
 def read_frf(path: Path):

@@ -1,21 +1,17 @@
 """The validity map as data (beamdamp/plane2d/validity_map.json): its interpolation, its committed
 numbers regenerated, and ``[model] kind = "auto"`` choosing beam1d or plane2d from it."""
 
-import copy
 import itertools
 import json
-import tomllib
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 import beamdamp
+from .example_scene import example_scene
 from beamdamp.output.summary import headline
 from beamdamp.plane2d.validity import MAP_AXES, MAP_FILE, MAP_FORMAT, MAP_SETTINGS, ValidityMap, load_map, map_point
 
-ROOT = Path(__file__).resolve().parents[2]
-EXAMPLE = ROOT / "examples" / "plane2d_thick_core.toml"
 
 
 def synthetic_map(settings=MAP_SETTINGS):
@@ -78,11 +74,7 @@ def test_committed_map_regenerates():
 
 # ---------------------------------------------------------------- kind = "auto"
 def auto_scene(**model) -> dict:
-    with open(EXAMPLE, "rb") as handle:
-        data = tomllib.load(handle)
-    data["model"] = {"kind": "auto", **model}
-    data["output"] = {"vtk": False, "plots": False}
-    return data
+    return example_scene(model={"kind": "auto", **model})
 
 
 def choice_of(data: dict):

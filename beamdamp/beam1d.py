@@ -25,10 +25,12 @@ Each energy is one density below (``face_strain_energy``, ``transverse_inertia``
 ``axial_inertia``), the polarisation of its integrand in the fields and their x-derivatives
 (``slope``, ``curvature``). On ``Field`` arguments it expands into products c f^(k) g^(l) of one
 trial and one test derivative; each product is one scalar scikit-fem ``BilinearForm``
-(``product_form``) assembled with ``asm`` on the two fields' bases and placed at their dofs
-(``Beam1D.assemble``). On scikit-fem's ``DiscreteField``s the same densities are the forms of an
-``ElementComposite`` of the three fields, which scikit-fem would evaluate at all 10 x 10 pairs of
-its basis functions, zero blocks included (1.3-2.5x the build time). The core's shear energy is a
+(``product_form``), evaluated element by element (``elemental``, the first half of ``asm``) on
+the two fields' bases, placed at their dofs and summed (``Beam1D.assemble``). On scikit-fem's
+``DiscreteField``s the same densities are the forms of an ``ElementComposite`` of the three
+fields, which scikit-fem would evaluate at all 10 x 10 pairs of its basis functions, zero blocks
+included (a build 1.3-2x slower). The mass matrix is that of ``kinetic_energy``, the sum of the
+two inertia densities. The core's shear energy is a
 sum over its material points, the Gauss points of the core (3 per element, where a nonlinear core
 law keeps its state):
 
@@ -360,7 +362,6 @@ class Beam1D:
         # basis's quadrature); the slope bases are for probes (their own quadrature is unused)
         self._slope_bases = {hermite: Basis(self.mesh, SlopeOf(hermite), intorder=_INTORDER_CORE,
                                             dofs=w_basis.dofs, disable_doflocs=True)}
-        self._products: dict = {}
 
         self._assemble_full()
         self._apply_support()
@@ -385,34 +386,36 @@ class Beam1D:
             "h_t": ht,
         }
 
-    def _product(self, f: str, k: int, g: str, l: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def _product(self, products: dict, f: str, k: int, g: str, l: int):
         """(rows, cols, data) of ``product_form(k, l)``, trial field f, test field g, element by
-        element on their bases' own dofs (``elemental``: summed where the energy's matrix is built);
-        one evaluation per pair of elements and derivatives (u_b and u_t share theirs), the
-        swapped pair its transpose."""
+        element on their bases' own dofs (``elemental``: summed where the energy's matrix is built).
+        ``products`` keeps them for the assemblies that share it: one evaluation per pair of
+        elements and derivatives (u_b and u_t share theirs), the swapped pair its transpose."""
         bf, bg = self.bases[f], self.bases[g]
         key = (bf.elem, k, bg.elem, l)
-        if key not in self._products:
+        if key not in products:
             swapped = (bg.elem, l, bf.elem, k)
-            if swapped in self._products:
-                rows, cols, data = self._products[swapped]
-                self._products[key] = cols, rows, data
+            if swapped in products:
+                rows, cols, data = products[swapped]
+                products[key] = cols, rows, data
             else:
                 coo = product_form(k, l).elemental(bf, bg)
-                self._products[key] = coo.indices[0], coo.indices[1], coo.data
-        return self._products[key]
+                products[key] = coo.indices[0], coo.indices[1], coo.data
+        return products[key]
 
-    def assemble(self, density, **p) -> sp.csr_matrix:
+    def assemble(self, density, products: dict | None = None, **p) -> sp.csr_matrix:
         """(n_total, n_total) matrix of the bilinear ``density(w, u_b, u_t, v_w, v_b, v_t, p)``:
         its expansion on ``Field``s, sum c f^(k) g^(l), each product's element matrices
         (``_product``) placed at the rows of g's dofs and the columns of f's and summed; ``p`` the
-        parameters the density reads."""
+        parameters the density reads; ``products`` a dict shared by several assemblies (none kept
+        on the beam: at 1e5 elements they would hold ~0.1 GB)."""
+        products = {} if products is None else products
         expansion = density(*(Field.of(f, "u") for f in FIELDS), *(Field.of(f, "v") for f in FIELDS),
                             SimpleNamespace(**p))
         rows, cols, data = [], [], []
         for ((f, k), (g, l)), c in expansion.items():
             if c != 0.0:
-                r, s, d = self._product(f, k, g, l)
+                r, s, d = self._product(products, f, k, g, l)
                 rows.append(self.field_dofs[g][r])
                 cols.append(self.field_dofs[f][s])
                 data.append(c * d)
@@ -422,9 +425,9 @@ class Beam1D:
         return A
 
     def _assemble_full(self) -> None:
-        p = self._form_parameters()
-        self.K_faces_full = self.assemble(face_strain_energy, **p)
-        self.M_full = self.assemble(kinetic_energy, **p)
+        p, products = self._form_parameters(), {}
+        self.K_faces_full = self.assemble(face_strain_energy, products, **p)
+        self.M_full = self.assemble(kinetic_energy, products, **p)
         core = self._slope_bases[self.bases["w"].elem]
         self.x_core = np.asarray(core.global_coordinates())[0].ravel()
         self.w_core = core.dx.ravel() * self.width * self.h_core
@@ -447,7 +450,7 @@ class Beam1D:
     def _apply_support(self) -> None:
         fixed = [self.field_dofs[field][self.bases[field].get_dofs(end).all([name])]
                  for end, names in CONSTRAINTS[self.support].items()
-                 for field, name in (_DOFNAMES[n] for n in names)]
+                 for field, name in map(_DOFNAMES.get, names)]
         self.fixed_dofs = np.unique(np.concatenate(fixed)).astype(int) if fixed else np.zeros(0, dtype=int)
         free = np.ones(self.n_total, dtype=bool)
         free[self.fixed_dofs] = False

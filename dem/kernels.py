@@ -41,10 +41,10 @@ _FAST = {"nnan", "ninf", "nsz", "arcp", "contract", "reassoc"}
 Grains = namedtuple("Grains", "x v w r m inv_m inv_I f tq fd tqd x_build")
 
 #: Half neighbour list in CSR form (start (N+1), js: partner j > i of each pair) with the per-pair
-#: history xi (npairs, 3: elastic tangential displacement, or Yade's shear force on j), its
-#: transpose (tr_start, tr_pair) and the parallel variant's per-pair buffers fp (force on j),
-#: tp (torques on i and j), dp (dissipation), dq (Yade's D_nc); the buffers are empty when serial.
-Pairs = namedtuple("Pairs", "start js xi tr_start tr_pair fp tp dp dq")
+#: history xi (npairs, 3: elastic tangential displacement, or Yade's shear force on j) and the
+#: parallel variant's private force and torque buffers fb, tb (T - 1, N, 3) of the row chunks 1..T-1
+#: (chunk 0 adds into the forces themselves; T = 1 and the serial variant: shape (0, N, 3)).
+Pairs = namedtuple("Pairs", "start js xi fb tb")
 
 #: Planar walls (nw rows): reference point, normal, velocity, pivot, rotation axis, theta_m, omega,
 #: motion start t0 (the motion of :func:`wall_geometry`); friction mu, Coulomb ratio slip
@@ -202,12 +202,12 @@ def _pair(i, j, x, v, w, r, xi, p, Estar, Gstar, slip, dt_inc):
     return True, fn * nx + ftx, fn * ny + fty, fn * nz + ftz, cx, cy, cz, ai, aj, diss
 
 
-@njit(cache=True, fastmath=_FAST)
-def pair_forces_serial(x, v, w, r, start, js, xi, f, tq, Estar, Gstar, slip, dt_inc):
-    """Add the sphere–sphere contact forces and torques to f, tq (serial scatter over the half
-    neighbour list). Returns the energy dissipated by sliding during this update (J)."""
+@njit(cache=True, inline="always", fastmath=_FAST)
+def _scatter_rows(lo, hi, x, v, w, r, start, js, xi, f, tq, Estar, Gstar, slip, dt_inc):
+    """Add the contact forces and torques of the pairs in rows lo..hi-1 of the half list to f, tq
+    (f[i] -= F, f[j] += F). Returns their dissipation (J)."""
     diss = 0.0
-    for i in range(x.shape[0]):
+    for i in range(lo, hi):
         for p in range(start[i], start[i + 1]):
             j = js[p]
             hit, fx, fy, fz, cx, cy, cz, ai, aj, dp = _pair(i, j, x, v, w, r, xi, p, Estar, Gstar, slip, dt_inc)
@@ -228,65 +228,77 @@ def pair_forces_serial(x, v, w, r, start, js, xi, f, tq, Estar, Gstar, slip, dt_
     return diss
 
 
+@njit(cache=True, fastmath=_FAST)
+def pair_forces_serial(x, v, w, r, start, js, xi, f, tq, Estar, Gstar, slip, dt_inc):
+    """Add the sphere–sphere contact forces and torques to f, tq (serial scatter over the half
+    neighbour list). Returns the energy dissipated by sliding during this update (J)."""
+    return _scatter_rows(0, x.shape[0], x, v, w, r, start, js, xi, f, tq, Estar, Gstar, slip, dt_inc)
+
+
+@njit(cache=True)
+def chunk_rows(start, nchunks):
+    """Row bounds b (nchunks + 1) cutting the half list (CSR row starts `start`, N + 1) into nchunks
+    contiguous row ranges b[c]..b[c+1]-1 of about equal pair counts: b[c] is the first row i with
+    start[i] >= c npairs / nchunks.
+
+    Example: ``chunk_rows(np.array([0, 3, 4, 4, 8]), 2)  # [0, 2, 4]: rows 0-1 and 2-3, 4 pairs each``
+    """
+    n = start.shape[0] - 1
+    b = np.empty(nchunks + 1, dtype=np.int64)
+    b[0] = 0
+    b[nchunks] = n
+    for c in range(1, nchunks):
+        b[c] = min(max(np.searchsorted(start, (start[n] * c) // nchunks), b[c - 1]), n)
+    return b
+
+
+@njit(cache=True, inline="always")
+def _zero_from(a, lo):
+    """a[lo:] = 0 for a 2-D array (a loop, as :func:`_fill`)."""
+    for i in range(lo, a.shape[0]):
+        for k in range(a.shape[1]):
+            a[i, k] = 0.0
+
+
 @njit(cache=True, fastmath=_FAST, parallel=True)
-def _gather_pairs(start, tr_start, tr_pair, fp, tp, f, tq):
-    """Add per-pair forces fp (on j) and torques tp (on i: 0:3, on j: 3:6) to each particle,
-    race-free through the transposed list."""
+def _add_chunks(fb, tb, f, tq, rows):
+    """f[i] += fb[c, i], tq[i] += tb[c, i] over the buffers c in order (deterministic). Chunk c + 1
+    starts at row rows[c + 1] and touches only spheres i >= rows[c + 1] (pairs j > i), so its buffer
+    is read (and was zeroed) from there on."""
     for i in prange(f.shape[0]):
-        fx = 0.0
-        fy = 0.0
-        fz = 0.0
-        tx = 0.0
-        ty = 0.0
-        tz = 0.0
-        for p in range(start[i], start[i + 1]):
-            fx -= fp[p, 0]
-            fy -= fp[p, 1]
-            fz -= fp[p, 2]
-            tx += tp[p, 0]
-            ty += tp[p, 1]
-            tz += tp[p, 2]
-        for q in range(tr_start[i], tr_start[i + 1]):
-            p = tr_pair[q]
-            fx += fp[p, 0]
-            fy += fp[p, 1]
-            fz += fp[p, 2]
-            tx += tp[p, 3]
-            ty += tp[p, 4]
-            tz += tp[p, 5]
-        f[i, 0] += fx
-        f[i, 1] += fy
-        f[i, 2] += fz
-        tq[i, 0] += tx
-        tq[i, 1] += ty
-        tq[i, 2] += tz
+        for c in range(fb.shape[0]):
+            if i >= rows[c + 1]:
+                for a in range(3):
+                    f[i, a] += fb[c, i, a]
+                    tq[i, a] += tb[c, i, a]
 
 
 @njit(cache=True, fastmath=_FAST, parallel=True)
-def pair_forces_parallel(x, v, w, r, start, js, xi, f, tq, Estar, Gstar, slip, dt_inc,
-                         tr_start, tr_pair, fp, tp, dp):
-    """Same as :func:`pair_forces_serial` with threads: pair forces into per-pair buffers
-    (fp: force on j; tp: torques on i and j; dp: dissipation), then a race-free gather per particle
-    through the transposed list (tr_start, tr_pair). Deterministic for any thread count."""
-    n = x.shape[0]
-    for i in prange(n):
-        for p in range(start[i], start[i + 1]):
-            j = js[p]
-            hit, fx, fy, fz, cx, cy, cz, ai, aj, d = _pair(i, j, x, v, w, r, xi, p, Estar, Gstar, slip, dt_inc)
-            fp[p, 0] = fx
-            fp[p, 1] = fy
-            fp[p, 2] = fz
-            tp[p, 0] = ai * cx
-            tp[p, 1] = ai * cy
-            tp[p, 2] = ai * cz
-            tp[p, 3] = aj * cx
-            tp[p, 4] = aj * cy
-            tp[p, 5] = aj * cz
-            dp[p] = d
-    _gather_pairs(start, tr_start, tr_pair, fp, tp, f, tq)
+def pair_forces_parallel(x, v, w, r, start, js, xi, f, tq, Estar, Gstar, slip, dt_inc, fb, tb):
+    """Same as :func:`pair_forces_serial` with threads: the rows are cut into T = fb.shape[0] + 1
+    chunks of about equal pair counts (:func:`chunk_rows`), one per thread; chunk 0 scatters into
+    f, tq, chunk c >= 1 into its private buffers fb[c-1], tb[c-1] (N, 3), which are then added per
+    sphere (each pair and its history belong to one chunk). Deterministic for a given T;
+    T = 1 is the serial kernel, bit for bit."""
+    nchunks = fb.shape[0] + 1
+    rows = chunk_rows(start, nchunks)
+    dc = np.zeros(nchunks)
+    for c in prange(nchunks):
+        if c == 0:
+            dc[c] = _scatter_rows(rows[0], rows[1], x, v, w, r, start, js, xi, f, tq, Estar, Gstar, slip,
+                                  dt_inc)
+        else:
+            fc = fb[c - 1]
+            tc = tb[c - 1]
+            _zero_from(fc, rows[c])
+            _zero_from(tc, rows[c])
+            dc[c] = _scatter_rows(rows[c], rows[c + 1], x, v, w, r, start, js, xi, fc, tc, Estar, Gstar, slip,
+                                  dt_inc)
+    if nchunks > 1:
+        _add_chunks(fb, tb, f, tq, rows)
     diss = 0.0
-    for p in range(dp.shape[0]):
-        diss += dp[p]
+    for c in range(nchunks):
+        diss += dc[c]
     return diss
 
 
@@ -421,12 +433,12 @@ def _pair_yade(i, j, x, v, w, r, fs, p, Estar, Gstar, mu, dt_inc):
     return True, fn * nx + s0, fn * ny + s1, fn * nz + s2, cx, cy, cz, ai, aj, d_slip, d_nc
 
 
-@njit(cache=True, fastmath=_FAST)
-def pair_forces_serial_yade(x, v, w, r, start, js, fs, f, tq, Estar, Gstar, mu, dt_inc):
-    """:func:`pair_forces_serial` with Yade's conventions. Returns (D_slip, D_nc) of this update (J)."""
+@njit(cache=True, inline="always", fastmath=_FAST)
+def _scatter_rows_yade(lo, hi, x, v, w, r, start, js, fs, f, tq, Estar, Gstar, mu, dt_inc):
+    """:func:`_scatter_rows` with Yade's conventions. Returns (D_slip, D_nc) of these rows (J)."""
     diss = 0.0
     dnc = 0.0
-    for i in range(x.shape[0]):
+    for i in range(lo, hi):
         for p in range(start[i], start[i + 1]):
             j = js[p]
             hit, fx, fy, fz, cx, cy, cz, ai, aj, ds, dn = _pair_yade(i, j, x, v, w, r, fs, p, Estar, Gstar,
@@ -449,34 +461,38 @@ def pair_forces_serial_yade(x, v, w, r, start, js, fs, f, tq, Estar, Gstar, mu, 
     return diss, dnc
 
 
+@njit(cache=True, fastmath=_FAST)
+def pair_forces_serial_yade(x, v, w, r, start, js, fs, f, tq, Estar, Gstar, mu, dt_inc):
+    """:func:`pair_forces_serial` with Yade's conventions. Returns (D_slip, D_nc) of this update (J)."""
+    return _scatter_rows_yade(0, x.shape[0], x, v, w, r, start, js, fs, f, tq, Estar, Gstar, mu, dt_inc)
+
+
 @njit(cache=True, fastmath=_FAST, parallel=True)
-def pair_forces_parallel_yade(x, v, w, r, start, js, fs, f, tq, Estar, Gstar, mu, dt_inc,
-                              tr_start, tr_pair, fp, tp, dp, dq):
-    """:func:`pair_forces_parallel` with Yade's conventions (dq: per-pair D_nc). Returns
-    (D_slip, D_nc) of this update (J)."""
-    n = x.shape[0]
-    for i in prange(n):
-        for p in range(start[i], start[i + 1]):
-            j = js[p]
-            hit, fx, fy, fz, cx, cy, cz, ai, aj, ds, dn = _pair_yade(i, j, x, v, w, r, fs, p, Estar, Gstar,
-                                                                     mu, dt_inc)
-            fp[p, 0] = fx
-            fp[p, 1] = fy
-            fp[p, 2] = fz
-            tp[p, 0] = ai * cx
-            tp[p, 1] = ai * cy
-            tp[p, 2] = ai * cz
-            tp[p, 3] = aj * cx
-            tp[p, 4] = aj * cy
-            tp[p, 5] = aj * cz
-            dp[p] = ds
-            dq[p] = dn
-    _gather_pairs(start, tr_start, tr_pair, fp, tp, f, tq)
+def pair_forces_parallel_yade(x, v, w, r, start, js, fs, f, tq, Estar, Gstar, mu, dt_inc, fb, tb):
+    """:func:`pair_forces_parallel` with Yade's conventions. Returns (D_slip, D_nc) of this update (J)."""
+    nchunks = fb.shape[0] + 1
+    rows = chunk_rows(start, nchunks)
+    dc = np.zeros((nchunks, 2))
+    for c in prange(nchunks):
+        if c == 0:
+            ds, dn = _scatter_rows_yade(rows[0], rows[1], x, v, w, r, start, js, fs, f, tq, Estar, Gstar, mu,
+                                        dt_inc)
+        else:
+            fc = fb[c - 1]
+            tc = tb[c - 1]
+            _zero_from(fc, rows[c])
+            _zero_from(tc, rows[c])
+            ds, dn = _scatter_rows_yade(rows[c], rows[c + 1], x, v, w, r, start, js, fs, fc, tc, Estar, Gstar,
+                                        mu, dt_inc)
+        dc[c, 0] = ds
+        dc[c, 1] = dn
+    if nchunks > 1:
+        _add_chunks(fb, tb, f, tq, rows)
     diss = 0.0
     dnc = 0.0
-    for p in range(dp.shape[0]):
-        diss += dp[p]
-        dnc += dq[p]
+    for c in range(nchunks):
+        diss += dc[c, 0]
+        dnc += dc[c, 1]
     return diss, dnc
 
 
@@ -733,7 +749,7 @@ def _cell_sweep(x, r, skin, cell_count, cell_items, cid, nc, start, out, fill):
 def build_neighbour_list(x, r, skin, old_start, old_js, old_xi):
     """Half Verlet list of pairs i < j with |x_j - x_i| < r_i + r_j + skin, rows sorted by j, built
     with a cell list; the tangential history of pairs present in the old list is carried over.
-    Returns (start (N+1), js, xi (npairs, 3), tr_start (N+1), tr_pair)."""
+    Returns (start (N+1), js, xi (npairs, 3))."""
     n = x.shape[0]
     rmax = 0.0
     for i in range(n):
@@ -794,17 +810,7 @@ def build_neighbour_list(x, r, skin, old_start, old_js, old_xi):
                 xi[p, 0] = old_xi[q, 0]
                 xi[p, 1] = old_xi[q, 1]
                 xi[p, 2] = old_xi[q, 2]
-    tr_start = np.zeros(n + 1, dtype=np.int64)
-    for p in range(js.shape[0]):
-        tr_start[js[p] + 1] += 1
-    for i in range(n):
-        tr_start[i + 1] += tr_start[i]
-    tr_pair = np.empty(js.shape[0], dtype=np.int64)
-    tfill = tr_start[:-1].copy()
-    for p in range(js.shape[0]):
-        tr_pair[tfill[js[p]]] = p
-        tfill[js[p]] += 1
-    return start, js, xi, tr_start, tr_pair
+    return start, js, xi
 
 
 # --------------------------------------------------------------------------------------------
@@ -839,15 +845,14 @@ def compute_forces(g, pairs, walls, par, dt_inc):
     if par.yade:
         if par.parallel:
             diss, dnc = pair_forces_parallel_yade(x, v, w, r, start, js, xi, f, tq, E, G, par.mu, dt_inc,
-                                                  pairs.tr_start, pairs.tr_pair, pairs.fp, pairs.tp,
-                                                  pairs.dp, pairs.dq)
+                                                  pairs.fb, pairs.tb)
         else:
             diss, dnc = pair_forces_serial_yade(x, v, w, r, start, js, xi, f, tq, E, G, par.mu, dt_inc)
     else:
         dnc = 0.0
         if par.parallel:
-            diss = pair_forces_parallel(x, v, w, r, start, js, xi, f, tq, E, G, par.slip, dt_inc,
-                                        pairs.tr_start, pairs.tr_pair, pairs.fp, pairs.tp, pairs.dp)
+            diss = pair_forces_parallel(x, v, w, r, start, js, xi, f, tq, E, G, par.slip, dt_inc, pairs.fb,
+                                        pairs.tb)
         else:
             diss = pair_forces_serial(x, v, w, r, start, js, xi, f, tq, E, G, par.slip, dt_inc)
     dw, power, dncw = wall_forces(g, walls, par, dt_inc)
@@ -905,19 +910,11 @@ def _drift(x, v, x_build, dt):
 
 @njit(cache=True)
 def rebuild_pairs(g, pairs, par):
-    """A new neighbour list at the current positions (history carried over, g.x_build updated;
-    new per-pair buffers for the parallel variant). Returns the new :class:`Pairs`."""
-    start, js, xi, tr_start, tr_pair = build_neighbour_list(g.x, g.r, par.skin, pairs.start, pairs.js,
-                                                            pairs.xi)
+    """A new neighbour list at the current positions (history carried over, g.x_build updated; the
+    parallel buffers, per sphere, are kept). Returns the new :class:`Pairs`."""
+    start, js, xi = build_neighbour_list(g.x, g.r, par.skin, pairs.start, pairs.js, pairs.xi)
     _copy(g.x, g.x_build)
-    fp, tp, dp, dq = pairs.fp, pairs.tp, pairs.dp, pairs.dq
-    if par.parallel:
-        fp = np.empty((js.shape[0], 3))
-        tp = np.empty((js.shape[0], 6))
-        dp = np.empty(js.shape[0])
-        if par.yade:
-            dq = np.empty(js.shape[0])
-    return Pairs(start, js, xi, tr_start, tr_pair, fp, tp, dp, dq)
+    return Pairs(start, js, xi, pairs.fb, pairs.tb)
 
 
 @njit(cache=True)

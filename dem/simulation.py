@@ -18,8 +18,8 @@ CONVENTIONS = ("default", "yade")
 
 #: state arrays saved in a checkpoint (everything the step depends on)
 _STATE_ARRAYS = (
-    "x", "v", "w", "r", "m", "f", "tq", "fd", "tqd", "start", "js", "xi", "tr_start", "tr_pair",
-    "x_build", "wpoint", "wnormal", "wvel", "wpivot", "waxis", "wtheta_m", "womega", "wt0", "wmu",
+    "x", "v", "w", "r", "m", "f", "tq", "fd", "tqd", "start", "js", "xi", "x_build",
+    "wpoint", "wnormal", "wvel", "wpivot", "waxis", "wtheta_m", "womega", "wt0", "wmu",
     "wE_in", "wnu_in", "wE", "wG", "xiw", "wall_force", "wall_moment", "cur", "acc", "counters",
     "gravity",
 )
@@ -117,7 +117,7 @@ class Simulation:
         self._derive_slip()
         from dem import kernels
 
-        self.start, self.js, self.xi, self.tr_start, self.tr_pair = kernels.build_neighbour_list(
+        self.start, self.js, self.xi = kernels.build_neighbour_list(
             self.x, self.r, self.skin, np.zeros(n + 1, dtype=np.int64), np.zeros(0, dtype=np.int64),
             np.zeros((0, 3)))
         self.x_build = self.x.copy()
@@ -134,12 +134,18 @@ class Simulation:
         self.wslip = np.array([slip_ratio(mu, E, G) for mu, E, G in zip(self.wmu, self.wE, self.wG)])
 
     def _alloc_buffers(self):
-        npair = self.js.shape[0] if self.parallel else 0
-        self.fp = np.zeros((npair, 3))
-        self.tp = np.zeros((npair, 6))
-        self.dp = np.zeros(npair)
-        self.dq = np.zeros(npair if self.yade else 0)
+        self._chunk_buffers()
         self.cur_prev = self.cur.copy()
+
+    def _chunk_buffers(self):
+        """The parallel variant's private force/torque buffers of row chunks 1..T-1, sized to numba's
+        current thread count T (kernels.pair_forces_parallel); empty when serial or T = 1."""
+        import numba
+
+        extra = numba.get_num_threads() - 1 if self.parallel else 0
+        if getattr(self, "fb", None) is None or self.fb.shape[0] != extra:
+            self.fb = np.zeros((extra, self.n, 3))
+            self.tb = np.zeros((extra, self.n, 3))
 
     def records(self):
         """The compiled kernels' records over this object's arrays, (grains, pairs, walls, params):
@@ -150,10 +156,10 @@ class Simulation:
         """
         from dem import kernels
 
+        self._chunk_buffers()
         grains = kernels.Grains(self.x, self.v, self.w, self.r, self.m, 1.0 / self.m, 1.0 / self.I, self.f,
                                 self.tq, self.fd, self.tqd, self.x_build)
-        pairs = kernels.Pairs(self.start, self.js, self.xi, self.tr_start, self.tr_pair, self.fp, self.tp,
-                              self.dp, self.dq)
+        pairs = kernels.Pairs(self.start, self.js, self.xi, self.fb, self.tb)
         walls = kernels.WallState(self.wpoint, self.wnormal, self.wvel, self.wpivot, self.waxis, self.wtheta_m,
                                   self.womega, self.wt0, self.wmu, self.wslip, self.wE, self.wG, self.xiw,
                                   self.wall_force, self.wall_moment, self.cur, self.cur_prev)
@@ -345,8 +351,7 @@ class Simulation:
         if n_steps == 0:
             return
         grains, pairs, walls, params = self.records()
-        (self.start, self.js, self.xi, self.tr_start, self.tr_pair, self.fp, self.tp, self.dp,
-         self.dq) = kernels.run_steps(n_steps, self.dt, grains, pairs, walls, params, self.acc, self.counters)
+        self.start, self.js, self.xi, self.fb, self.tb = kernels.run_steps(n_steps, self.dt, grains, pairs, walls, params, self.acc, self.counters)
 
     # ---------------------------------------------------------------- measurements
     def contacts(self):

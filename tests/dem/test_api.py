@@ -82,6 +82,89 @@ def test_serial_and_parallel_agree():
     assert mb["dissipated_friction"] == pytest.approx(ma["dissipated_friction"], rel=1e-9)
 
 
+def _dense_contacts(seed=3, n_side=6):
+    """A jittered cubic lattice of overlapping spheres (~6 contacts each) with random velocities,
+    spins and tangential histories, as kernel arguments (x, v, w, r, start, js, xi)."""
+    from dem.kernels import build_neighbour_list
+
+    rng = np.random.default_rng(seed)
+    g = np.stack(np.meshgrid(*[np.arange(n_side)] * 3, indexing="ij"), -1).reshape(-1, 3)
+    r = rng.uniform(0.98e-3, 1.02e-3, len(g))
+    x = g * 1.99e-3 + rng.normal(0.0, 5e-6, g.shape)
+    v = rng.normal(0.0, 1.0, x.shape)
+    w = rng.normal(0.0, 1e3, x.shape)
+    start, js, _ = build_neighbour_list(x, r, 1e-4, np.zeros(len(x) + 1, dtype=np.int64),
+                                        np.zeros(0, dtype=np.int64), np.zeros((0, 3)))
+    xi = rng.normal(0.0, 1e-7, (len(js), 3))
+    return x, v, w, r, start, js, xi
+
+
+@pytest.mark.parametrize("yade", [False, True])
+def test_parallel_chunks_match_serial(yade):
+    """The parallel kernel with T row chunks (T - 1 private buffers; independent of the thread
+    count) gives the serial forces, torques, histories and dissipation: one chunk bit for bit, more
+    chunks to round-off."""
+    from dem import kernels
+
+    x, v, w, r, start, js, xi0 = _dense_contacts()
+    n = len(x)
+    E, G = dem.effective_moduli(210e9, 0.27, 210e9, 0.27)
+    mu = 0.15
+    law = mu if yade else kernels.slip_ratio(mu, E, G)
+    serial = kernels.pair_forces_serial_yade if yade else kernels.pair_forces_serial
+    parallel = kernels.pair_forces_parallel_yade if yade else kernels.pair_forces_parallel
+
+    def forces(chunks=None):
+        f, tq, xi = np.zeros((n, 3)), np.zeros((n, 3)), xi0.copy()
+        args = (x, v, w, r, start, js, xi, f, tq, E, G, law, 2e-6)
+        if chunks is None:
+            d = serial(*args)
+        else:
+            d = parallel(*args, np.full((chunks - 1, n, 3), np.nan), np.full((chunks - 1, n, 3), np.nan))
+        return f, tq, xi, np.atleast_1d(d)
+
+    ref = forces()
+    assert ref[3][0] > 0.0  # some contacts slide
+    assert np.count_nonzero(ref[0].any(axis=1)) > 0.9 * n  # nearly every sphere is loaded
+    for got, want in zip(forces(1), ref):
+        assert np.array_equal(got, want)
+    for chunks in (2, 3, 7):
+        f, tq, xi, d = forces(chunks)
+        assert np.array_equal(xi, ref[2])  # each pair is updated once, by its own chunk
+        assert np.abs(f - ref[0]).max() <= 1e-13 * np.abs(ref[0]).max()
+        assert np.abs(tq - ref[1]).max() <= 1e-13 * np.abs(ref[1]).max()
+        assert np.allclose(d, ref[3], rtol=1e-13, atol=0.0)
+
+
+def test_chunk_rows_balance_pairs():
+    from dem.kernels import chunk_rows
+
+    start = np.array([0, 3, 4, 4, 8])
+    assert chunk_rows(start, 1).tolist() == [0, 4]
+    assert chunk_rows(start, 2).tolist() == [0, 2, 4]  # rows 0-1 and 2-3: 4 pairs each
+    start = np.cumsum(np.r_[0, np.random.default_rng(0).integers(0, 12, 999)])
+    b = chunk_rows(start, 4)
+    counts = np.diff(start[b])
+    assert b[0] == 0 and b[-1] == 999 and np.all(np.diff(b) >= 0)
+    assert counts.sum() == start[-1] and counts.max() - counts.min() <= 2 * 12
+
+
+def test_parallel_on_one_thread_is_the_serial_kernel():
+    import numba
+
+    a = lattice_gas(mu=0.3, wall_mu=0.2, speed=3.0)
+    b = lattice_gas(mu=0.3, wall_mu=0.2, speed=3.0, parallel=True)
+    threads = numba.get_num_threads()
+    numba.set_num_threads(1)
+    try:
+        a.run(300)
+        b.run(300)
+    finally:
+        numba.set_num_threads(threads)
+    for name in ("x", "v", "w", "xi", "xiw", "acc"):
+        assert np.array_equal(getattr(a, name), getattr(b, name)), name
+
+
 def test_snapshot_series_opens_in_pyvista(tmp_path):
     pv = pytest.importorskip("pyvista")
     sim = lattice_gas(n_side=3)

@@ -143,18 +143,16 @@ def test_neighbour_list_matches_brute_force_and_keeps_history():
     r = rng.uniform(1.2e-3, 1.25e-3, n)  # cut-offs close to the cell size
     skin = 2e-4
     empty = (np.zeros(n + 1, dtype=np.int64), np.zeros(0, dtype=np.int64), np.zeros((0, 3)))
-    start, js, xi, tr_start, tr_pair = build_neighbour_list(x, r, skin, *empty)
+    start, js, xi = build_neighbour_list(x, r, skin, *empty)
     d = np.linalg.norm(x[:, None] - x[None], axis=2)
     ii, jj = np.nonzero(np.triu(d < r[:, None] + r[None] + skin, 1))
     got = set(zip(np.repeat(np.arange(n), np.diff(start)).tolist(), js.tolist()))
     assert got == set(zip(ii.tolist(), jj.tolist()))
-    # transposed list: every pair exactly once under its second particle
-    assert sorted(tr_pair.tolist()) == list(range(len(js)))
     # history: give each pair a label, move particles, rebuild: surviving pairs keep their label
     rows = np.repeat(np.arange(n), np.diff(start))
     xi[:, 0] = rows * 1000 + js
     x2 = x + rng.normal(0, 1e-4, x.shape)
-    start2, js2, xi2, _, _ = build_neighbour_list(x2, r, skin, start, js, xi)
+    start2, js2, xi2 = build_neighbour_list(x2, r, skin, start, js, xi)
     rows2 = np.repeat(np.arange(n), np.diff(start2))
     old = dict(zip(zip(rows.tolist(), js.tolist()), xi[:, 0].tolist()))
     for a, b, label in zip(rows2.tolist(), js2.tolist(), xi2[:, 0].tolist()):

@@ -260,6 +260,17 @@ def _zero_from(a, lo):
             a[i, k] = 0.0
 
 
+@njit(cache=True, inline="always")
+def _private_buffers(fb, tb, c, lo):
+    """Chunk c's (>= 1) force and torque buffers fb[c-1], tb[c-1], zeroed from its first row lo on
+    (it touches no sphere below)."""
+    fc = fb[c - 1]
+    tc = tb[c - 1]
+    _zero_from(fc, lo)
+    _zero_from(tc, lo)
+    return fc, tc
+
+
 @njit(cache=True, fastmath=_FAST, parallel=True)
 def _add_chunks(fb, tb, f, tq, rows):
     """f[i] += fb[c, i], tq[i] += tb[c, i] over the buffers c in order (deterministic). Chunk c + 1
@@ -288,10 +299,7 @@ def pair_forces_parallel(x, v, w, r, start, js, xi, f, tq, Estar, Gstar, slip, d
             dc[c] = _scatter_rows(rows[0], rows[1], x, v, w, r, start, js, xi, f, tq, Estar, Gstar, slip,
                                   dt_inc)
         else:
-            fc = fb[c - 1]
-            tc = tb[c - 1]
-            _zero_from(fc, rows[c])
-            _zero_from(tc, rows[c])
+            fc, tc = _private_buffers(fb, tb, c, rows[c])
             dc[c] = _scatter_rows(rows[c], rows[c + 1], x, v, w, r, start, js, xi, fc, tc, Estar, Gstar, slip,
                                   dt_inc)
     if nchunks > 1:
@@ -478,10 +486,7 @@ def pair_forces_parallel_yade(x, v, w, r, start, js, fs, f, tq, Estar, Gstar, mu
             ds, dn = _scatter_rows_yade(rows[0], rows[1], x, v, w, r, start, js, fs, f, tq, Estar, Gstar, mu,
                                         dt_inc)
         else:
-            fc = fb[c - 1]
-            tc = tb[c - 1]
-            _zero_from(fc, rows[c])
-            _zero_from(tc, rows[c])
+            fc, tc = _private_buffers(fb, tb, c, rows[c])
             ds, dn = _scatter_rows_yade(rows[c], rows[c + 1], x, v, w, r, start, js, fs, fc, tc, Estar, Gstar,
                                         mu, dt_inc)
         dc[c, 0] = ds

@@ -83,9 +83,15 @@ def handler(args) -> int:
     scene = load_scene(args.scene)
     if args.quiet and "progress" in scene.analysis:
         scene.analysis["progress"] = False
-    # the header goes out before the analysis runs (a transient may take minutes)
-    summary = run(scene, args.output, force=args.force, resume=args.resume,
-                  log=None if args.quiet else lambda line: print(line, flush=True))
+    # the header (and a kind = "auto" model choice) go out before the analysis runs (a transient
+    # may take minutes); the headline then leaves out what was printed
+    printed = []
+
+    def log(line):
+        print(line, flush=True)
+        printed.append(line)
+
+    summary = run(scene, args.output, force=args.force, resume=args.resume, log=None if args.quiet else log)
     lines = headline(summary, args.output)
-    print("\n".join(lines if args.quiet else lines[1:]))     # the header line was printed first
+    print("\n".join(line for line in lines if line not in printed))
     return 0

@@ -183,3 +183,23 @@ def test_map_between_grid_points_against_the_direct_measurement():
     vmap = load_map()
     for n in (2, 3, 4):
         assert vmap.expected(*point, mode=n)["loss_factor"] == pytest.approx(abs(direct.loss_factor[n - 1]), rel=0.1)
+
+
+def test_simulate_prints_the_model_choice_once(tmp_path, capsys):
+    """``beamdamp simulate``: the choice goes out with the header, before the analysis, and is not
+    repeated in the headline after it."""
+    import re
+
+    from beamdamp.cli import main
+
+    from .example_scene import EXAMPLE
+
+    text = EXAMPLE.read_text()
+    model = text[text.index("[model]"):text.index("[analysis]")]
+    text = text.replace(model, '[model]\nkind = "auto"\n\n').replace("thickness = 20e-3", "thickness = 0.5e-3")
+    text = re.sub(r"\nG = 0.2e6", "\nG = 1e6", text)
+    path = tmp_path / "scene.toml"
+    path.write_text(text)
+    assert main(["simulate", str(path), "-o", str(tmp_path / "out")]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert [i for i, line in enumerate(lines) if line.startswith("model choice: beam1d (kind = auto)")] == [1]

@@ -30,7 +30,8 @@ def layers(data) -> list[Layer]:
 @pytest.mark.parametrize("nu", [0.49999, 0.4999999])
 def test_plane_stress_core_near_nu_half_does_not_lock(nu):
     """Plane stress: lam = 2 G nu/(1 - nu) -> 2 G as nu -> 0.5, so the element cannot lock; nu_c up
-    to 0.5 (exclusive) gives the exact strip's modes (measured: f within 3e-4, eta 1e-5)."""
+    to 0.5 (exclusive) gives the exact strip's modes (measured at 40 elements: f within 1.2e-3, eta
+    within 8.8e-4, the same at both nu)."""
     data = scene()
     data["materials"]["foam"]["nu"] = nu
     summary = beamdamp.run(data)
@@ -56,7 +57,8 @@ def test_core_nu_at_the_limit_is_refused_naming_it(nu, plane):
 def test_thin_faces_on_a_core_a_million_times_softer_frf(tmp_path):
     """h_f/L = 1e-3 (0.2 mm faces, elements 10 times longer than thick at the default mesh) on a
     core with G_c = G_f/1e6 (26.3 kPa): the receptance against the exact forced strip within 1 %
-    over the first two flexural modes, and the modes within 0.5 % / 2 %."""
+    over the first two flexural modes, and the modes within 0.5 % / 2 % (measured: receptance 7.4e-4,
+    f 4.5e-4, eta 9.0e-4)."""
     data = scene()
     data["model"]["elements"] = 100
     G_f = 70e9 / (2 * 1.33)

@@ -1,6 +1,6 @@
 """First-run compilation and HHT speed of the compiled steppers, against another copy of the code.
 
-    python benchmarks/bench_stepper.py --other PATH [--steps 2000] [--rounds 2]
+    python benchmarks/bench_stepper.py --other PATH [--steps 2000] [--rounds 2] [--skip-compile | --skip-speed]
 
 PATH is another checkout of the repository (e.g. the code before the law point kernels). Every
 figure comes from fresh subprocesses of this machine, the two trees interleaved, so only the ratios
@@ -8,7 +8,8 @@ are to be compared (a loaded machine drifts):
 
 - compilation: the decay example (examples/granular_cantilever_decay.toml, a Dahl core, 0.02 s)
   run by ``beamdamp.run`` with an empty Numba cache (NUMBA_CACHE_DIR a fresh folder), then again
-  with that cache filled; the difference is the compilation;
+  with that cache filled; the difference is the compilation, in wall seconds and in CPU seconds
+  (user + sys of the subprocess: the figure that a loaded machine distorts least);
 - speed: ms per step of ``simulate`` on the example's beam at 100 elements, energy-consistent
   (theta = 0.005) and HHT (alpha = -0.05), after a warm-up run, the best of ``rounds``.
 """
@@ -18,6 +19,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import subprocess
 import sys
 import tempfile
@@ -71,12 +73,21 @@ def _python(tree: Path, code: str, *args, env=None) -> str:
     return out.stdout.strip().splitlines()[-1]
 
 
+def _children_cpu() -> float:
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
+
+
 def compilation(tree: Path) -> dict:
     with tempfile.TemporaryDirectory() as cache, tempfile.TemporaryDirectory() as out:
         env = {"NUMBA_CACHE_DIR": cache}
+        c0 = _children_cpu()
         first = float(_python(tree, SCENE, Path(out) / "a", env=env))
+        c1 = _children_cpu()
         second = float(_python(tree, SCENE, Path(out) / "b", env=env))
-    return {"first_run_s": first, "cached_run_s": second, "compilation_s": first - second}
+        c2 = _children_cpu()
+    return {"first_run_s": first, "cached_run_s": second, "compilation_s": first - second,
+            "first_run_cpu_s": c1 - c0, "cached_run_cpu_s": c2 - c1, "compilation_cpu_s": (c1 - c0) - (c2 - c1)}
 
 
 def main(argv=None) -> int:
@@ -85,6 +96,7 @@ def main(argv=None) -> int:
     parser.add_argument("--steps", type=int, default=2000)
     parser.add_argument("--rounds", type=int, default=2)
     parser.add_argument("--skip-compile", action="store_true")
+    parser.add_argument("--skip-speed", action="store_true")
     args = parser.parse_args(argv)
     trees = {"this": ROOT, "other": args.other.resolve()}
     res = {k: {"compile": [], "speed": []} for k in trees}
@@ -93,14 +105,15 @@ def main(argv=None) -> int:
         for name, tree in trees.items():
             if not args.skip_compile:
                 res[name]["compile"].append(compilation(tree))
-            res[name]["speed"].append(json.loads(_python(tree, SPEED, args.steps, 1)))
+            if not args.skip_speed:
+                res[name]["speed"].append(json.loads(_python(tree, SPEED, args.steps, 1)))
     summary = {"load_average": [load, os.getloadavg()], "runs": res}
     for name in trees:
-        if res[name]["compile"]:
-            summary[f"{name}_compilation_s"] = min(r["compilation_s"] for r in res[name]["compile"])
-        for scheme in ("energy-consistent", "hht"):
+        for key in ("compilation_s", "compilation_cpu_s") if res[name]["compile"] else ():
+            summary[f"{name}_{key}"] = min(r[key] for r in res[name]["compile"])
+        for scheme in ("energy-consistent", "hht") if res[name]["speed"] else ():
             summary[f"{name}_{scheme}_ms_per_step"] = min(r[scheme]["ms_per_step"] for r in res[name]["speed"])
-    for scheme in ("energy-consistent", "hht"):
+    for scheme in ("energy-consistent", "hht") if not args.skip_speed else ():
         summary[f"speedup_{scheme}"] = summary[f"other_{scheme}_ms_per_step"] / summary[f"this_{scheme}_ms_per_step"]
     print(json.dumps(summary, indent=1))
     return 0

@@ -386,23 +386,20 @@ def energy_consistent_step_template(ops, work, p, sch, nt, c, f_next, out):
     dissipation density). Returns the Newton iterations (>= 0), NOT_CONVERGED (no convergence in
     max_iter, or a non-finite residual) or NOT_POSITIVE_DEFINITE.
     """
-    # the tuples' fields read once: an attribute read in a loop is an array reference taken and
-    # dropped per pass (reference counting the compiler then has to prune)
-    u_n, v_n, Kfu_n, g0, z0, tau0, psi0, f_ext_n = c.u, c.v, c.Kfu, c.g, c.z, c.tau, c.psi, c.f_ext
-    u, v, a, g1, z1, f, Kfu = out.u, out.v, out.a, out.g, out.z, out.f, out.Kfu
-    tau1_q, psi1_q, d_q = out.tau, out.psi, out.diss
+    u_n, v_n, Kfu_n, g0, z0 = c.u, c.v, c.Kfu, c.g, c.z
     n, nq = u_n.size, ops.w.size
     dt, w = sch.dt, ops.w
     has_C = ops.band_C.shape[0] > 0
     c_v = 1.0 / (dt * (0.5 + sch.theta))
     c_m, c_c = c_v / dt, (0.5 * c_v if has_C else 0.0)
     _constant_part(ops, work, c_m, c_c, 0.5)
+    tau0, psi0 = c.tau, c.psi                               # the committed stress and free energy
     # v = v_n + c_v delta, a = c_m delta, and the residual f_mean - M a - f_mean,int - C (v + v_n)/2
     # is r = b - A delta - B^T (w tau_mean) with b = f_mean - K_faces (u_n + dt v_n / 2) - C v_n
     f_mean, u_pred, b, Ad = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
     band_matvec(ops.band_Kf, v_n, Ad)                       # Ad as scratch for K_faces v_n
     for i in range(n):
-        f_mean[i] = 0.5 * (f_ext_n[i] + f_next[i])
+        f_mean[i] = 0.5 * (c.f_ext[i] + f_next[i])
         u_pred[i] = u_n[i] + dt * v_n[i]
         b[i] = f_mean[i] - Kfu_n[i] - 0.5 * dt * Ad[i]
     if has_C:
@@ -412,6 +409,7 @@ def energy_consistent_step_template(ops, work, p, sch, nt, c, f_next, out):
     delta = np.zeros(n)
     Btau, r, du = np.empty(n), np.empty(n), np.empty(n)
     tau_w, tan2 = np.empty(nq), np.empty(nq)
+    u, g1 = out.u, out.g
     floor = c_m * nt.M_norm * (2.0 * dt * _norm(v_n)) * _INERTIA_ROUNDOFF
     scale = max(_norm(f_mean), _norm(c.f), 1e-300)
     energy0 = 0.0
@@ -422,8 +420,8 @@ def energy_consistent_step_template(ops, work, p, sch, nt, c, f_next, out):
         csr_matvec(ops.B_p, ops.B_i, ops.B_x, u, g1)
         for q in range(nq):
             g = g1[q]
-            tau1, t1, psi1, d = point(p, q, g0[q], g, z0, z1)
-            tau1_q[q], psi1_q[q], d_q[q] = tau1, psi1, d
+            tau1, t1, psi1, d = point(p, q, g0[q], g, z0, out.z)
+            out.tau[q], out.psi[q], out.diss[q] = tau1, psi1, d
             tm, tan_m = _mean_point(g0[q], g, tau0[q], tau1, t1, psi0[q], psi1, d, MEAN_REL)
             tan2[q] = 2.0 * tan_m
             tau_w[q] = w[q] * tm
@@ -440,11 +438,11 @@ def energy_consistent_step_template(ops, work, p, sch, nt, c, f_next, out):
             return NOT_CONVERGED
         if _converged(it, rnorm, scale, floor, nt, du, r, energy0):
             for i in range(n):
-                v[i] = v_n[i] + c_v * delta[i]
-                a[i] = c_m * delta[i]
-            band_matvec(ops.band_Kf, u, Kfu)
+                out.v[i] = v_n[i] + c_v * delta[i]
+                out.a[i] = c_m * delta[i]
+            band_matvec(ops.band_Kf, u, out.Kfu)
             for i in range(n):
-                f[i] = 0.5 * (Kfu_n[i] + Kfu[i]) + Btau[i]
+                out.f[i] = 0.5 * (Kfu_n[i] + out.Kfu[i]) + Btau[i]
             return it - 1
         if not _correct(ops, work, it, rnorm, r_prev, nt, 0.5, tan2, r, du, delta):
             return NOT_POSITIVE_DEFINITE
@@ -464,9 +462,7 @@ def hht_step_template(ops, work, p, sch, nt, c, f_next, out):
     c_m M + c_c C + (1 + alpha) K_t with c_m = 1/(beta dt^2), c_c = (1 + alpha) gamma/(beta dt);
     tolerance relative to the largest of |M a|, |f_int|, |f_alpha|, |f_n|.
     """
-    u_n, v_n, a_n, g0, z0, f_n, f_ext_n = c.u, c.v, c.a, c.g, c.z, c.f, c.f_ext
-    u, v, a, g1, z1, f, Kfu = out.u, out.v, out.a, out.g, out.z, out.f, out.Kfu
-    tau1_q, psi1_q, d_q = out.tau, out.psi, out.diss
+    u_n, v_n, a_n, g0, z0 = c.u, c.v, c.a, c.g, c.z
     n, nq = u_n.size, ops.w.size
     dt, al, be, ga, w = sch.dt, sch.alpha, sch.beta, sch.gamma, ops.w
     has_C = ops.band_C.shape[0] > 0
@@ -476,12 +472,12 @@ def hht_step_template(ops, work, p, sch, nt, c, f_next, out):
     _constant_part(ops, work, c_m, c_c, c_k)
     f_alpha, hist, step_u, tmp = np.empty(n), np.zeros(n), np.empty(n), np.zeros(n)
     for i in range(n):
-        f_alpha[i] = (1.0 + al) * f_next[i] - al * f_ext_n[i]
+        f_alpha[i] = (1.0 + al) * f_next[i] - al * c.f_ext[i]
     if al != 0.0:
         if has_C:
             band_matvec(ops.band_C, v_n, tmp)
         for i in range(n):
-            hist[i] = -al * (f_n[i] + tmp[i])
+            hist[i] = -al * (c.f[i] + tmp[i])
     for i in range(n):
         step_u[i] = dt * v_n[i]
         tmp[i] = abs(step_u[i]) + dt * abs(v_n[i])
@@ -489,8 +485,9 @@ def hht_step_template(ops, work, p, sch, nt, c, f_next, out):
     band_matvec(ops.band_M, tmp, Ma)
     # round-off of the inertia term c_m M (du - dt v_n), the usual limit at small dt
     inertia_floor = c_m * _norm(Ma) * _INERTIA_ROUNDOFF
-    f_n_norm, f_alpha_norm = _norm(f_n), _norm(f_alpha)
+    f_n_norm, f_alpha_norm = _norm(c.f), _norm(f_alpha)
     tau_w, tangent = np.empty(nq), np.empty(nq)
+    u, v, a, g1, f = out.u, out.v, out.a, out.g, out.f
     energy0 = 0.0
     r_prev = 0.0
     for it in range(1, nt.max_iter + 1):
@@ -500,17 +497,17 @@ def hht_step_template(ops, work, p, sch, nt, c, f_next, out):
             v[i] = v_n[i] + dt * ((1.0 - ga) * a_n[i] + ga * a[i])
         csr_matvec(ops.B_p, ops.B_i, ops.B_x, u, g1)
         for q in range(nq):
-            tau1, t1, psi1, d = point(p, q, g0[q], g1[q], z0, z1)
-            tau1_q[q], psi1_q[q], d_q[q] = tau1, psi1, d
+            tau1, t1, psi1, d = point(p, q, g0[q], g1[q], z0, out.z)
+            out.tau[q], out.psi[q], out.diss[q] = tau1, psi1, d
             tangent[q] = t1
             tau_w[q] = w[q] * tau1
         csr_matvec(ops.Bt_p, ops.Bt_i, ops.Bt_x, tau_w, Btau)
-        band_matvec(ops.band_Kf, u, Kfu)
+        band_matvec(ops.band_Kf, u, out.Kfu)
         band_matvec(ops.band_M, a, Ma)
         if has_C:
             band_matvec(ops.band_C, v, Cv)
         for i in range(n):
-            f[i] = Kfu[i] + Btau[i]
+            f[i] = out.Kfu[i] + Btau[i]
             r[i] = f_alpha[i] - Ma[i] - (1.0 + al) * (f[i] + Cv[i]) - hist[i]
         rnorm = _norm(r)
         if not math.isfinite(rnorm):
@@ -544,13 +541,9 @@ def run_template(ops, work, p, sch, nt, forces, c, acc, dissipated0, iperm, poin
     """
     n, nq, m = c.u.size, ops.w.size, rec.newton.size
     has_C, has_f = ops.band_C.shape[0] > 0, forces.shape[0] > 0
-    w, theta = ops.w, sch.theta
+    w = ops.w
     t = StepState(np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n),
                   np.empty(nq), np.empty_like(c.z), np.empty(nq), np.empty(nq), np.empty(nq))
-    # the tuples' fields read once (see energy_consistent_step_template)
-    cu, cv, ca, cf, cfe, cMv, cKfu, cg, cz, cdiss, cpsi, ctau = c
-    tu, tv, ta, tf, _, tMv, tKfu, tg, tz, tdiss, tpsi, ttau = t
-    rec_u, rec_gamma, rec_tau, rec_energy, rec_newton = rec
     f_next, vm, Cvm = np.zeros(n), np.empty(n), np.empty(n)
     for k in range(m):
         if has_f:
@@ -561,46 +554,46 @@ def run_template(ops, work, p, sch, nt, forces, c, acc, dissipated0, iperm, poin
         # energy accounts, as Newmark.step
         work_in, visc, alg = 0.0, 0.0, 0.0
         for i in range(n):
-            work_in += (tu[i] - cu[i]) * (0.5 * (cfe[i] + f_next[i]))
+            work_in += (t.u[i] - c.u[i]) * (0.5 * (c.f_ext[i] + f_next[i]))
         if has_C:
             for i in range(n):
-                vm[i] = 0.5 * (cv[i] + tv[i])
+                vm[i] = 0.5 * (c.v[i] + t.v[i])
             band_matvec(ops.band_C, vm, Cvm)
             for i in range(n):
-                visc += (tu[i] - cu[i]) * Cvm[i]
-        band_matvec(ops.band_M, tv, tMv)
-        if theta != 0.0:
+                visc += (t.u[i] - c.u[i]) * Cvm[i]
+        band_matvec(ops.band_M, t.v, t.Mv)
+        if sch.theta != 0.0:
             for i in range(n):
-                alg += (tv[i] - cv[i]) * (tMv[i] - cMv[i])
+                alg += (t.v[i] - c.v[i]) * (t.Mv[i] - c.Mv[i])
         kin, el, dis = 0.0, 0.0, 0.0
         for i in range(n):
-            kin += tv[i] * tMv[i]
-            el += tu[i] * tKfu[i]
+            kin += t.v[i] * t.Mv[i]
+            el += t.u[i] * t.Kfu[i]
         for q in range(nq):
-            cdiss[q] += tdiss[q]
-            el += 2.0 * w[q] * tpsi[q]
-            dis += w[q] * cdiss[q]
+            c.diss[q] += t.diss[q]
+            el += 2.0 * w[q] * t.psi[q]
+            dis += w[q] * c.diss[q]
         acc[WORK_IN] += work_in
         acc[VISCOUS] += visc
-        acc[ALGORITHMIC] += theta * alg
+        acc[ALGORITHMIC] += sch.theta * alg
         acc[KINETIC], acc[ELASTIC], acc[DISSIPATED] = 0.5 * kin, 0.5 * el, dis - dissipated0
         # commit
         for i in range(n):
-            cu[i], cv[i], ca[i], cf[i] = tu[i], tv[i], ta[i], tf[i]
-            cfe[i], cMv[i], cKfu[i] = f_next[i], tMv[i], tKfu[i]
-        _copy(tg, cg)
+            c.u[i], c.v[i], c.a[i], c.f[i] = t.u[i], t.v[i], t.a[i], t.f[i]
+            c.f_ext[i], c.Mv[i], c.Kfu[i] = f_next[i], t.Mv[i], t.Kfu[i]
+        _copy(t.g, c.g)
         for q in range(nq):
-            for j in range(cz.shape[1]):
-                cz[q, j] = tz[q, j]
-        _copy(tpsi, cpsi)
-        _copy(ttau, ctau)
+            for j in range(c.z.shape[1]):
+                c.z[q, j] = t.z[q, j]
+        _copy(t.psi, c.psi)
+        _copy(t.tau, c.tau)
         for i in range(n):
-            rec_u[k, i] = tu[uint64(iperm[i])]
+            rec.u[k, i] = t.u[uint64(iperm[i])]
         if point_q >= 0:
-            rec_gamma[k] = tg[point_q]
-            rec_tau[k] = ttau[point_q]
-        _copy(acc, rec_energy[k])
-        rec_newton[k] = it
+            rec.gamma[k] = t.g[point_q]
+            rec.tau[k] = t.tau[point_q]
+        _copy(acc, rec.energy[k])
+        rec.newton[k] = it
     return m, 0
 
 

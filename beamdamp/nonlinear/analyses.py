@@ -263,7 +263,17 @@ def nonlinear_frf(scene, beam, outdir: Path) -> dict:
     from beamdamp.damping import half_power
     from beamdamp.nonlinear.core import CoreBeam
 
-    core = CoreBeam(beam, law)
+    if beam.model_kind == "plane2d":     # its own core: the continuum law at the core points
+        from beamdamp.plane2d.granular import granular_core
+
+        if p.get("transient_check"):
+            raise ValueError("analysis.transient_check: model.kind = \"plane2d\" has no transient check of a "
+                             "granular core's FRF yet; use beam1d for it")
+        core = granular_core(scene, beam)
+        harmonic_response = core.harmonic_response
+    else:
+        core = CoreBeam(beam, law)
+        harmonic_response = lambda *args: equivalent_linear_frf(core, *args)       # noqa: E731
     f = frequency_grid(p)
     x_f = p["force_at"] if p["force_at"] is not None else beam.reference_point
     x_out = p["response_at"] if p["response_at"] is not None else [beam.reference_point]
@@ -273,7 +283,7 @@ def nonlinear_frf(scene, beam, outdir: Path) -> dict:
     load = beam.point_force(x_f)
     out_op = beam.deflection_operator(x_out)
     F = p["force"]
-    H, gmax, its = equivalent_linear_frf(core, f, load, out_op, F)
+    H, gmax, its = harmonic_response(f, load, out_op, F)
     outdir = Path(outdir)
     with FrfCsv(outdir / "frf.csv", x_out) as table:
         table.write(f, H, gmax)

@@ -370,6 +370,69 @@ class GranularCore2D:
         self.timings.update({f"curves_{k}_cpu_s": v for k, v in cpu.items()})
         return out
 
+    def harmonic_response(self, f_hz, load, out_op, force: float, tol: float = 1e-8, max_iter: int = 300,
+                          relax: float = 0.5, slow: float = 0.7):
+        """Equivalent-linear harmonic response at the force amplitude ``force`` (N): at each
+        frequency Omega the fixed point of
+
+            (K(lam_q, G_q) - Omega^2 M) U = force * load,   (lam_q, G_q) = moduli of U's point strains
+
+        (``point_moduli``: gamma_eq, the law's G*(gamma_eq), lam from (K, G*)), the moduli
+        under-relaxed by ``relax`` per pass (as beam1d's ``equivalent_linear_frf``), each frequency
+        continued from the previous one's. A pass solves with a sparse LU F of K(lam_f, G_f) -
+        Omega^2 M at earlier moduli, U <- F^-1 (b - (K(lam_q, G_q) - K(lam_f, G_f)) U) (the
+        difference from the point values, no assembly), whose fixed point is the exact solve's;
+        F is refactorised at each frequency and whenever the moduli's change fell by less than
+        the factor ``slow`` in a pass (``slow = 0``: an exact solve every pass). Converged when the
+        largest change of G* is below ``tol`` relative to max |G*| and the pass's residual below
+        ``tol`` relative to |b|.
+
+        ``load``: (n,) unit load on the free dofs; ``out_op``: sparse (k, n) outputs. Returns
+        (H (n_f, k) complex receptance U/F, gamma_max (n_f,) largest gamma_eq, iterations (n_f,)).
+        ``self.timings["frf_factorisations"]`` counts the LUs.
+
+        Example: ``H, g, it = core.harmonic_response([40.0], model.point_force(0.2),
+        model.deflection_operator([0.2]), 1.0)``."""
+        n = self.model.n
+        b = np.asarray(load, dtype=complex) * float(force)
+        f_hz = np.atleast_1d(np.asarray(f_hz, dtype=float))
+        G = np.full(self.w.shape, complex(self.law.complex_modulus(0.0)))
+        lam = lame_from_bulk(self.K, G, self.model.plane)
+        H = np.empty((f_hz.size, out_op.shape[0]), dtype=complex)
+        gmax = np.empty(f_hz.size)
+        its = np.zeros(f_hz.size, dtype=int)
+        n_fact = 0
+        U = np.zeros(n, dtype=complex)
+        for i, f in enumerate(f_hz):
+            omega2 = (2 * math.pi * f) ** 2
+            refactor, change_old = True, None
+            for it in range(1, max_iter + 1):
+                if refactor:
+                    F = sp.csc_matrix((self._data(lam, G, omega2), self._indices, self._indptr), shape=(n, n))
+                    # COLAMD with partial pivoting: K - Omega^2 M is indefinite above the first resonance,
+                    # and measured 10-20x faster here than the symmetric mode with pivoting
+                    solve = sla.splu(F).solve
+                    lam_f, G_f, n_fact = lam, G, n_fact + 1
+                    U, residual = solve(b), 0.0
+                else:
+                    # F U_new = b - D U_old, so the residual of U_new at these moduli is D (U_old - U_new)
+                    U_old = U
+                    U = solve(b - self.core_product(lam - lam_f, G - G_f, U_old))
+                    residual = np.linalg.norm(self.core_product(lam - lam_f, G - G_f, U_old - U)) / np.linalg.norm(b)
+                pm = self.point_moduli(U, G)
+                change = np.max(np.abs(pm["G"] - G)) / np.max(np.abs(pm["G"]))
+                G = G + relax * (pm["G"] - G)
+                lam = lam + relax * (pm["lam"] - lam)
+                if change < tol and residual < tol:
+                    break
+                refactor = change_old is not None and change > slow * change_old
+                change_old = change
+            H[i] = (out_op @ U) / force
+            gmax[i] = pm["gamma_eq"].max()
+            its[i] = it
+        self.timings["frf_factorisations"] = n_fact
+        return H, gmax, its
+
     def curve_warnings(self, curves) -> list[str]:
         """Summary warnings of ``curves`` (rows of ``amplitude_curves``): where the core's pressure
         oscillation K |tr eps| reaches the static pressure P0 (with ``pressure_coupling`` the point

@@ -12,9 +12,10 @@ A granular (Dahl-family, amplitude-dependent) core: the law at its small-amplitu
 with the bulk modulus K (``materials.NAME.K``, Pa; for ``model = "granular"`` the effective-medium
 K_EMT by default) for the modes, nu = (3K - 2G_T)/2(3K + G_T), and with ``analysis.amplitudes``
 the equivalent-linear curves of ``beamdamp.plane2d.granular`` (``pressure_coupling`` = false: p =
-P0 at every point). Analyses: ``modal``, and ``frf`` for elastic and viscoelastic cores (a direct
-complex solve per frequency). Refused in one line: another core law, another analysis (or a granular
-core's FRF), and the beam1d-only modal option ``mse``.
+P0 at every point). Analyses: ``modal``, and ``frf`` (a direct complex solve per frequency; a
+granular core's at the force ``analysis.force``, equivalent-linear:
+``GranularCore2D.harmonic_response``). Refused in one line: another core law, another analysis,
+a granular FRF's ``transient_check``, and the beam1d-only modal option ``mse``.
 
 Example (TOML)::
 
@@ -108,9 +109,6 @@ def build_plane2d(scene) -> Plane2D:
                          f"{', '.join(map(repr, ANALYSES))} for now; use beam1d")
     if analysis.get("mse"):
         raise ValueError("analysis.mse: beam1d only for now (plane2d gives the complex modes themselves)")
-    if analysis["type"] == "frf" and scene.core.model not in LINEAR_CORES:
-        raise ValueError(f"analysis.type = 'frf': model.kind = \"plane2d\" answers it for elastic and viscoelastic "
-                         f"cores (the core is {scene.core.model!r}); a granular core's FRF: beam1d")
     model = scene.model
     layers = plane2d_layers(scene)
     tables = {which: scene.raw.get("layers", {}).get(which, {}) for which in ("bottom", "core", "top")}

@@ -577,6 +577,24 @@ def _wall_reaction(i, k, f, sums, gx, gy, gz, lx, ly, lz, vwx, vwy, vwz):
     sums[k, 6] += gx * vwx + gy * vwy + gz * vwz
 
 
+@njit(cache=True, inline="always")
+def _sphere_point_velocity(i, v, w, a, nx, ny, nz):
+    """Velocity of sphere i's material point at -a n from its centre (its contact point on a wall of
+    inward normal n, lever a): v_i + w_i x (-a n) (m/s)."""
+    return (v[i, 0] - a * (w[i, 1] * nz - w[i, 2] * ny),
+            v[i, 1] - a * (w[i, 2] * nx - w[i, 0] * nz),
+            v[i, 2] - a * (w[i, 0] * ny - w[i, 1] * nx))
+
+
+@njit(cache=True, inline="always")
+def _add_wall_torque(i, tq, a, nx, ny, nz, fx, fy, fz):
+    """tq[i] += a n x F: the torque (-a n) x (-F) on sphere i of the tangential force -F the wall
+    exerts at its contact point (F: the tangential force on the wall, N)."""
+    tq[i, 0] += a * (ny * fz - nz * fy)
+    tq[i, 1] += a * (nz * fx - nx * fz)
+    tq[i, 2] += a * (nx * fy - ny * fx)
+
+
 @njit(cache=True, inline="always", fastmath=_FAST)
 def _wall_sphere(i, g, walls, sums, dt_inc):
     """Contacts of sphere i with every wall: adds to g.f[i], g.tq[i], updates walls.xi[i]; accumulates
@@ -595,10 +613,7 @@ def _wall_sphere(i, g, walls, sums, dt_inc):
         lx, ly, lz, vwx, vwy, vwz = _wall_point(i, k, x, a, nx, ny, nz, cur, walls.vel, walls.axis)
         if wslip[k] > 0.0:
             # body i = sphere, body j = wall, contact normal from sphere to wall is -n
-            # sphere contact-point velocity: v_i + w_i x (-a n)
-            vcx = v[i, 0] - a * (w[i, 1] * nz - w[i, 2] * ny)
-            vcy = v[i, 1] - a * (w[i, 2] * nx - w[i, 0] * nz)
-            vcz = v[i, 2] - a * (w[i, 0] * ny - w[i, 1] * nx)
+            vcx, vcy, vcz = _sphere_point_velocity(i, v, w, a, nx, ny, nz)
             fn, ftx, fty, ftz, t0, t1, t2, dd, _ = hertz_mindlin(
                 delta, r[i], walls.E[k], walls.G[k], wslip[k], -nx, -ny, -nz, vwx - vcx, vwy - vcy, vwz - vcz,
                 xiw[i, k, 0], xiw[i, k, 1], xiw[i, k, 2], dt_inc)
@@ -610,10 +625,7 @@ def _wall_sphere(i, g, walls, sums, dt_inc):
             gx = fn * nx - ftx
             gy = fn * ny - fty
             gz = fn * nz - ftz
-            # torque on sphere: (-a n) x (-ft) = a n x ft
-            tq[i, 0] += a * (ny * ftz - nz * fty)
-            tq[i, 1] += a * (nz * ftx - nx * ftz)
-            tq[i, 2] += a * (nx * fty - ny * ftx)
+            _add_wall_torque(i, tq, a, nx, ny, nz, ftx, fty, ftz)
         else:
             fn = hertz_springs(delta, r[i], walls.E[k], walls.G[k])[0]
             gx = fn * nx
@@ -643,9 +655,7 @@ def _wall_sphere_yade(i, g, walls, sums, dt_inc):
         om = cur[k, 9]
         if wmu[k] > 0.0:
             # body i = sphere, body j = wall, normal -n (sphere to wall), as in _wall_sphere
-            vcx = v[i, 0] - a * (w[i, 1] * nz - w[i, 2] * ny)
-            vcy = v[i, 1] - a * (w[i, 2] * nx - w[i, 0] * nz)
-            vcz = v[i, 2] - a * (w[i, 0] * ny - w[i, 1] * nx)
+            vcx, vcy, vcz = _sphere_point_velocity(i, v, w, a, nx, ny, nz)
             ux = (vwx - vcx) * dt_inc
             uy = (vwy - vcy) * dt_inc
             uz = (vwz - vcz) * dt_inc
@@ -665,9 +675,7 @@ def _wall_sphere_yade(i, g, walls, sums, dt_inc):
             gx = fn * nx - s0
             gy = fn * ny - s1
             gz = fn * nz - s2
-            tq[i, 0] += a * (ny * s2 - nz * s1)
-            tq[i, 1] += a * (nz * s0 - nx * s2)
-            tq[i, 2] += a * (nx * s1 - ny * s0)
+            _add_wall_torque(i, tq, a, nx, ny, nz, s0, s1, s2)
         else:
             fn = hertz_springs(delta, 0.5 * r[i], walls.E[k], walls.G[k])[0]
             gx = fn * nx

@@ -53,10 +53,26 @@ from dem.runfolder import (
 #: the grains rearrange and the real K is orders of magnitude below the effective-medium one, which
 #: alone would make the servo crawl. Two caps: e_dot_max L / 2 with e_dot_max = I_p sqrt(P_target /
 #: rho) / (2 r_mean), and the speed at which K_EMT (an upper bound) would close half the error in
-#: one update, so that a packing that suddenly stiffens cannot overshoot. A round ends when
-#: |P - P_target| <= servo_tol P_target and the jammed grains' E_kin <= 1000 relax_tol E_el at three
-#: successive updates; then the walls stop and the packing relaxes.
+#: one update (once P >= P_target / 2: in one compression-wave transit t_w, the delay after which the
+#: walls feel their own motion), so that a packing that suddenly stiffens cannot overshoot. A round ends when
+#: the pressure has settled (:func:`settled`) or at |P - P_target| <= servo_tol P_target with the jammed
+#: grains' E_kin <= 1000 relax_tol E_el at three successive updates; then the walls stop and the
+#: packing relaxes.
 SERVO_GAIN = 0.3
+#: The servo round's settling test (:func:`settled`), over a window of SETTLE_TRANSITS
+#: compression-wave transits of the box (at least SERVO_WINDOW updates, so that the walls' P,
+#: which rings at the transit time, is averaged): the mean P within servo_tol of the target, the
+#: means of the window's two halves within servo_tol of each other (no drift), and their mean Z of
+#: the non-rattlers within SETTLE_DZ (the network no longer rearranges). The relaxation at fixed
+#: walls that follows keeps E_kin(jammed) <= relax_tol E_el. Why not E_kin / E_el: a frictionless servo
+#: compaction near jamming creeps, its kinetic energy is that of the jammed grains' non-affine
+#: rearrangements, not of rattlers (glass, 30 kPa, N = 8000, servo step 292 319: E_kin(jammed)
+#: 0.048 E_el, the rattlers' 1.6e-2 E_el, the affine part 1.6e-4 E_el), and the walls' drive adds
+#: E_kin ~ (e_dot L)^2 per grain against E_el per grain independent of L, a ratio growing as
+#: N^(2/3): the 10^-3 exit that N = 1000 meets (after 441 000 steps) N = 8000 never met.
+SETTLE_TRANSITS = 5.0
+SETTLE_DZ = 0.02
+
 #: Under pressure control the loose cloud is first compressed at the constant ``compression_speed``
 #: to this volume fraction, below jamming at any N (the wall layer lowers a small box's phi: 64
 #: frictional grains jam at ~0.48), so that the servo, whose strain rate must stay low when the
@@ -68,8 +84,11 @@ SERVO_WINDOW = 20
 SERVO_LAW = ("constant-speed compression to phi = 0.40, then isotropic wall servo: every 20 steps inward speed "
              "v = 0.3 u / t_w, u = (P_target - P) L / (6 K), K = secant dP/dln(1/V) over 20 updates within "
              "[1e-3, 1] K_EMT, t_w = L / sqrt(K_EMT / (phi rho)), |v| <= I_p sqrt(P_target/rho) L / (4 r_mean) and "
-             "<= the speed closing half the error per update at K_EMT; round ends at |P - P_target| <= servo_tol "
-             "P_target and E_kin(jammed) <= 1000 relax_tol E_el (3 updates), then relaxation at fixed walls")
+             "<= the speed closing half the error at K_EMT per update (per max(update, t_w) once P >= P_target/2); "
+             "round ends when settled (over 5 compression-wave "
+             "transits t_w: mean P within servo_tol P_target, the two half-windows' mean P within servo_tol P_target "
+             "of each other, their mean Z of the non-rattlers within 0.02) or at |P - P_target| <= servo_tol P_target and "
+             "E_kin(jammed) <= 1000 relax_tol E_el (3 updates), then relaxation at fixed walls")
 #: Accepted |P_relaxed - P_target| / P_target of a prepared packing, and the servo rounds allowed.
 PRESSURE_TOLERANCE = 0.05
 #: Pressure-controlled shear: the y walls' proportional servo corrects a pressure error over
@@ -258,23 +277,41 @@ def time_step(r_min: float, E: float, nu: float, rho: float, dt_factor: float) -
     return measure.time_step(r_min, E, nu, rho, dt_factor)
 
 
+#: What the cost estimate assumes of a pressure-controlled preparation before it has run: the
+#: volume fraction and Z (non-rattlers) it ends at (glass, 30 kPa: phi 0.590 / Z 5.12 at N = 1000,
+#: 0.610 / 5.36 at N = 8000) and the servo's settling time after jamming, in compression-wave
+#: transits t_w of the box (measured, docs/dem-protocol.md).
+ESTIMATE_PHI = 0.60
+ESTIMATE_Z = 5.0
+ESTIMATE_SETTLE_TRANSITS = 2000.0
+
+
 def estimate_cost(inputs: ShearInputs, r_min: float, r_mean: float, n: int, box_side: float,
                   P: float | None = None, particle_steps_per_s: float = ASSUMED_PARTICLE_STEPS_PER_S) -> dict:
     """Steps and wall time of a run before it starts.
 
-    Compression: each wall travels (L_0 - L_f)/2 at c_v sqrt(M_p/rho) per step dt; shear: ``cycles``
-    times 2 pi / (omega dt) steps with omega from I and P (estimated from phi through the paper's
-    P(phi) when not known yet); relaxation: counted as 10 % of the compression.
+    Compression: each wall travels (L_0 - L_f)/2 at c_v sqrt(M_p/rho) per step dt; under pressure
+    control to APPROACH_PHI, then the servo at its largest strain rate to ESTIMATE_PHI, and
+    ESTIMATE_SETTLE_TRANSITS compression-wave transits (:func:`_servo_scales` at the target) to
+    settle; relaxation: counted as 10 % of the compression; shear: ``cycles`` (and under pressure
+    control the noise cycle) times 2 pi / (omega dt) steps, omega from I and P (estimated from phi
+    through the paper's P(phi) when not known yet), the period at least :func:`min_period_transits`
+    shear-wave transits (:func:`shear_wave_transit` at ESTIMATE_PHI and ESTIMATE_Z).
+    ``box_side``: the side (m) of the box the run starts from.
     """
     dt = time_step(r_min, inputs.E, inputs.nu, inputs.rho, inputs.dt_factor)
-    compress = 0
+    compress = settle = 0
+    side = box_side
     if inputs.pressure is not None:
         dt = design_time_step(inputs, r_min, r_mean)
-        if inputs.packing is None:  # to APPROACH_PHI at compression_speed, then to ~0.60 at the servo's cap
+        if inputs.packing is None:  # to APPROACH_PHI at compression_speed, then to jamming at the servo's cap
             speed = inputs.compression_speed * np.sqrt(measure.p_wave_modulus(inputs.E, inputs.nu) / inputs.rho)
             l_final = box_side * (inputs.phi_initial / APPROACH_PHI) ** (1.0 / 3.0)
             compress = int(np.ceil(0.5 * (box_side - l_final) / (speed * dt)))
-            compress += int(np.ceil(np.log(0.60 / APPROACH_PHI) / 3.0 / (servo_strain_rate(inputs, r_mean) * dt)))
+            compress += int(np.ceil(np.log(ESTIMATE_PHI / APPROACH_PHI) / 3.0 / (servo_strain_rate(inputs, r_mean) * dt)))
+            side = box_side * (inputs.phi_initial / ESTIMATE_PHI) ** (1.0 / 3.0)
+            settle = int(np.ceil(ESTIMATE_SETTLE_TRANSITS * _servo_scales(inputs, ESTIMATE_PHI, inputs.pressure, side)[1]
+                                 / dt))
     elif inputs.packing is None:
         speed = inputs.compression_speed * np.sqrt(measure.p_wave_modulus(inputs.E, inputs.nu) / inputs.rho)
         l_final = box_side * (inputs.phi_initial / inputs.phi) ** (1.0 / 3.0)
@@ -285,11 +322,17 @@ def estimate_cost(inputs: ShearInputs, r_min: float, r_mean: float, n: int, box_
     P_used = P if P is not None else measure.pressure_estimate(inputs.phi, inputs.E, inputs.nu)
     theta_m = float(np.arctan(inputs.gamma_m))
     omega = inputs.omega or measure.omega_from_inertial_number(inputs.inertial_number, P_used, inputs.rho, r_mean, theta_m)
+    transits = min_period_transits(inputs)
+    if transits > 0.0 and inputs.omega is None:
+        phi = ESTIMATE_PHI if inputs.pressure is not None else inputs.phi
+        omega = min(omega, 2.0 * np.pi / (transits * shear_wave_transit(inputs, P_used, phi, ESTIMATE_Z, side)))
     per_cycle = measure.steps_per_cycle(omega, dt)
-    total = compress + relax + (inputs.cycles + (inputs.pressure is not None and inputs.noise_cycle)) * per_cycle
+    cycles = inputs.cycles + (inputs.pressure is not None and inputs.noise_cycle)
+    total = compress + settle + relax + cycles * per_cycle
     return {
         "dt": dt,
         "compression_steps": compress,
+        "servo_settle_steps_guess": settle,
         "relaxation_steps_guess": relax,
         "steps_per_cycle": per_cycle,
         "total_steps": total,
@@ -588,7 +631,8 @@ class _Driver:
         if "shear_start_step" in d:
             return int(d["shear_start_step"] + self.inputs.cycles * d["steps_per_cycle"])
         est = self.run["estimate"]
-        return int(d["compression_steps"] + est["relaxation_steps_guess"] + self.inputs.cycles * est["steps_per_cycle"])
+        return int(d["compression_steps"] + est.get("servo_settle_steps_guess", 0) + est["relaxation_steps_guess"]
+                   + self.inputs.cycles * est["steps_per_cycle"])
 
     def advance(self, n: int) -> float:
         start = time.perf_counter()
@@ -657,14 +701,21 @@ class _Driver:
                     sim.set_time_step(0.9 * limit)
                     d["dt_reductions"] = d.get("dt_reductions", 0) + 1
             err = (P - P_target) / P_target
-            # the count of successive good updates travels in checkpoints, so a resumed servo repeats;
-            # the energies (two contact sweeps and a rattler peel) only once the pressure is there
+            # the count of successive good updates and the settling window travel in checkpoints, so a
+            # resumed servo repeats; the energies (two contact sweeps and a rattler peel) only once the
+            # pressure is there
             ok = abs(err) <= inp.servo_tol
             if ok:
                 e_kin, e_el = _jammed_energies(sim)
                 ok = e_kin <= 1000.0 * inp.relax_tol * e_el
             d["servo_good"] = d.get("servo_good", 0) + 1 if ok else 0
-            if d["servo_good"] >= 3:
+            window = d.setdefault("servo_window", [])
+            window.append([float(P), _z_no_rattlers(sim)])
+            t_w = _servo_scales(inp, d["volume_spheres"] / float(np.prod(sides)), P_target, float(sides.mean()))[1]
+            records = _settle_records(t_w, SERVO_EVERY * sim.dt, SERVO_WINDOW)
+            del window[:-records]
+            if d["servo_good"] >= 3 or settled(window, inp.servo_tol, P_target, records):
+                d["servo_exit"] = "E_kin(jammed) <= 1000 relax_tol E_el" if d["servo_good"] >= 3 else "settled"
                 break
             if sim.step - start >= max_steps:
                 e_kin, e_el = _jammed_energies(sim)
@@ -680,8 +731,11 @@ class _Driver:
             if len(history) > SERVO_WINDOW and history[-1][0] - history[0][0] > 1e-9:
                 secant = (history[-1][1] - history[0][1]) / (history[-1][0] - history[0][0])
                 K = float(np.clip(secant, 1e-3 * K_emt, K_emt))
-            cap = min(d["servo_strain_rate"] * 0.5 * side,
-                      0.5 * abs(P_target - P) * side / (6.0 * K_emt) / (SERVO_EVERY * sim.dt))
+            # the walls feel their own motion only once the compression wave has crossed the box: in a
+            # loaded packing the error is closed by at most half per transit t_w, not per update (half
+            # per update, with the response ~20 updates late at N = 8000, rang at +-10 % of P_target)
+            horizon = max(SERVO_EVERY * sim.dt, t_w) if P >= 0.5 * P_target else SERVO_EVERY * sim.dt
+            cap = min(d["servo_strain_rate"] * 0.5 * side, 0.5 * abs(P_target - P) * side / (6.0 * K_emt) / horizon)
             speed = float(np.clip(SERVO_GAIN * (P_target - P) * side / (6.0 * K) / t_w, -cap, cap))
             sim.set_wall_velocities(speed * _box_normals(0.0))
             self.advance(SERVO_EVERY)
@@ -694,6 +748,7 @@ class _Driver:
         sim.set_wall_velocities(np.zeros((6, 3)))
         d.pop("servo_history", None)
         d.pop("servo_good", None)
+        d.pop("servo_window", None)
         sides = _box_sides(sim)
         centre = 0.5 * (np.asarray(d["box_lo"]) + np.asarray(d["box_hi"]))
         d.update(box_lo=list(centre - 0.5 * sides), box_hi=list(centre + 0.5 * sides),
@@ -783,8 +838,7 @@ class _Driver:
             d.update(dt=sim.dt, dt_rayleigh=time_step(d["r_min"], inp.E, inp.nu, inp.rho, inp.dt_factor))
             d["dt_over_rayleigh"] = sim.dt / d["dt_rayleigh"]
         omega = inp.omega or measure.omega_from_inertial_number(inp.inertial_number, P, inp.rho, d["r_mean"], theta_m)
-        transits = inp.min_period_transits if inp.min_period_transits is not None else (
-            200.0 if inp.pressure is not None else 0.0)
+        transits = min_period_transits(inp)
         if transits > 0.0 and inp.omega is None:
             t_wave = _shear_wave_transit(d, inp, P)
             d.update(shear_wave_transit_s=t_wave, min_period_transits=transits)
@@ -1030,6 +1084,39 @@ def _jammed_energies(sim) -> tuple[float, float]:
     return e_kin, float(m["elastic_normal"] + m["elastic_tangential"])
 
 
+def settled(window, tol: float, target: float, records: int) -> bool:
+    """Whether the servo's pressure has settled at ``target`` (Pa) over ``window``, a list of
+    (P, Z_no_rattlers) records oldest first (:data:`SETTLE_TRANSITS`): at least ``records`` records,
+    |mean P - target| <= tol target, the mean P of the window's two halves within tol target of
+    each other (no drift) and their mean Z within SETTLE_DZ (the network no longer rearranges).
+
+    >>> settled([[30e3, 5.0], [30.1e3, 5.02], [29.9e3, 5.0], [30e3, 5.01]], 0.01, 30e3, 4)
+    True
+    >>> settled([[29e3, 5.0], [29.5e3, 5.0], [30.5e3, 5.0], [31e3, 5.0]], 0.01, 30e3, 4)  # drifts 6 %
+    False
+    """
+    if len(window) < max(records, 2):
+        return False
+    w = np.asarray(window, dtype=float)
+    first, second = w[:len(w) // 2], w[len(w) - len(w) // 2:]
+    return bool(abs(w[:, 0].mean() - target) <= tol * target
+                and abs(second[:, 0].mean() - first[:, 0].mean()) <= tol * target
+                and abs(second[:, 1].mean() - first[:, 1].mean()) <= SETTLE_DZ)
+
+
+def _settle_records(t_w: float, record_time: float, minimum: int) -> int:
+    """Records of a settling window: SETTLE_TRANSITS transits t_w at one record per record_time (s)."""
+    return max(int(minimum), int(np.ceil(SETTLE_TRANSITS * t_w / record_time)))
+
+
+def _z_no_rattlers(sim) -> float:
+    """Z of the contact network without rattlers (frictionless rule: < 4 contacts, peeled iteratively)."""
+    from dem.simulation import _z_without_rattlers
+
+    i, j, _, nwall = sim.contacts()
+    return float(_z_without_rattlers(i, j, nwall, sim.n)[0])
+
+
 def _servo_scales(inp: ShearInputs, phi: float, P: float, side: float) -> tuple[float, float]:
     """(K, t_w): effective-medium bulk modulus (Pa) of the packing at P (Z = 6) and the time a
     compression wave takes across the box, side / sqrt(K / (phi rho)) (s)."""
@@ -1046,15 +1133,27 @@ def _gravity_ratio(d: dict, inp: ShearInputs, P: float) -> float:
 
 
 def _shear_wave_transit(d: dict, inp: ShearInputs, P: float) -> float:
-    """L / c_s (s): shear-wave transit of the box, c_s = sqrt(G_inf / (phi rho)) with the
-    effective-medium G_inf of the relaxed packing (its P, phi and Z without rattlers)."""
+    """L / c_s (s) of the relaxed packing (:func:`shear_wave_transit` at its P, phi and Z without rattlers)."""
+    phi = float(d.get("phi_achieved", d["phi"]))
+    Z = float(d.get("Z_no_rattlers_relaxed", 6.0))
+    return shear_wave_transit(inp, P, phi, Z, float(d["box_hi"][0] - d["box_lo"][0]))
+
+
+def shear_wave_transit(inp: ShearInputs, P: float, phi: float, Z: float, side: float) -> float:
+    """L / c_s (s): shear-wave transit of a box of side L (m), c_s = sqrt(G_inf / (phi rho)) with the
+    effective-medium G_inf(P, phi, max(Z, 4)) of the grains."""
     from constitutive.emt import Ginf_EMT, contact_stiffnesses
 
     k_n, k_t = contact_stiffnesses(inp.E, inp.nu)
-    phi = float(d.get("phi_achieved", d["phi"]))
-    Z = max(float(d.get("Z_no_rattlers_relaxed", 6.0)), 4.0)
-    G = float(Ginf_EMT(P, k_n, k_t, phi, Z))
-    return float(d["box_hi"][0] - d["box_lo"][0]) / np.sqrt(G / (phi * inp.rho))
+    G = float(Ginf_EMT(P, k_n, k_t, phi, max(Z, 4.0)))
+    return float(side) / np.sqrt(G / (phi * inp.rho))
+
+
+def min_period_transits(inp: ShearInputs) -> float:
+    """The shear period's least number of shear-wave transits (inputs, else 200 under pressure control)."""
+    if inp.min_period_transits is not None:
+        return float(inp.min_period_transits)
+    return 200.0 if inp.pressure is not None else 0.0
 
 
 def _snapshot(sim, folder: Path) -> None:
@@ -1102,7 +1201,7 @@ def run_shear(inputs: ShearInputs, folder, force: bool = False, progress: bool =
         prepared = _load_prepared(inputs)
         estimate = estimate_cost(inputs, prepared[1]["r_min"], prepared[1]["r_mean"], prepared[0].n,
                                  float(prepared[1]["box_hi"][0] - prepared[1]["box_lo"][0]), P=prepared[1]["P_relaxed"])
-        estimate.update(compression_steps=0, relaxation_steps_guess=0)
+        estimate.update(compression_steps=0, relaxation_steps_guess=0)  # the grains come prepared
     elif inputs.packing is not None:
         x, r, lo, hi = read_packing(inputs.packing)
         estimate = estimate_cost(inputs, float(r.min()), float(r.mean()), r.size, float(hi[0] - lo[0]))
@@ -1113,6 +1212,7 @@ def run_shear(inputs: ShearInputs, folder, force: bool = False, progress: bool =
         side = (inputs.n * 4.0 / 3.0 * np.pi * inputs.radius**3 * (1.0 + dr * dr) / inputs.phi_initial) ** (1.0 / 3.0)
         estimate = estimate_cost(inputs, inputs.radius * (1.0 - dr), inputs.radius, inputs.n, side)
     log(f"estimate: {estimate['total_steps']:.3g} steps ({estimate['compression_steps']} compression, "
+        + (f"{estimate['servo_settle_steps_guess']} servo settling, " if estimate["servo_settle_steps_guess"] else "") +
         f"{estimate['steps_per_cycle']} per cycle at P ~ {estimate['P_assumed'] / 1e6:.3g} MPa), "
         f"~{estimate['wall_s'] / 60:.1f} min at {estimate['particle_steps_per_s_assumed']:.2g} particle-steps/s")
     check_cost(estimate, inputs)
@@ -1197,6 +1297,7 @@ _PREPARED_KEYS = ("r_min", "r_mean", "n_particles", "volume_spheres", "box_lo", 
                   "servo_strain_rate", "compression_steps", "relaxation_steps", "relaxation_converged",
                   "relaxation_criterion", "P_relaxed", "P_prepared", "n_rattlers", "Z_relaxed", "Z_no_rattlers_relaxed",
                   "relaxed_E_kin_over_E_el", "relaxed_jammed_E_kin_over_E_el", "gravity_stress_ratio", "dt",
+                  "servo_exit",
                   "dt_rayleigh", "time_step_rule", "dt_reductions")
 
 

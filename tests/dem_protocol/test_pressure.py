@@ -155,3 +155,31 @@ def test_pressure_controlled_shear_needs_a_pressure():
         ShearInputs(phi=0.64, shear_control="pressure").validate()
     with pytest.raises(ValueError, match="shear_control must be"):
         ShearInputs(pressure=3e4, E=63e9, shear_control="stress").validate()
+
+
+def test_servo_settles_where_the_kinetic_energy_exit_stalls(tmp_path):
+    """relax_tol = 1e-12 puts the servo's kinetic-energy exit (E_kin(jammed) <= 1e-9 E_el) out of
+    reach, as near jamming at N = 8000 (E_kin(jammed) stayed at 0.05 E_el): the round must end by
+    the settling test (mean P at the target, no drift of P or of Z over five transits), and the
+    relaxed pressure lands within the 5 % the issue asks. Without it the servo runs to its step limit
+    and fails ("did not converge")."""
+    res = run_shear(ShearInputs(**{**TINY_P, "relax_tol": 1e-12, "max_relax_steps": 2000, "cycles": 1,
+                                   "skip_cycles": 0, "noise_cycle": False}), tmp_path / "settle", progress=False)
+    d = res.run["derived"]
+    assert d["servo_exit"] == "settled"
+    assert abs(d["P_prepared"] / TINY_P["pressure"] - 1.0) <= PRESSURE_TOLERANCE
+    assert "settled" in d["servo_law"]
+
+
+def test_settled_needs_the_target_no_drift_and_a_still_network():
+    from dem.protocol import settled
+
+    rng = np.random.default_rng(0)
+    ring = 30e3 * (1.0 + 0.1 * np.sin(np.arange(200) * 2 * np.pi / 23))  # +-10 % ringing at the transit time
+    z = 5.3 + 0.02 * rng.standard_normal(200)
+    assert settled(np.c_[ring, z].tolist(), 0.01, 30e3, 200)
+    assert not settled(np.c_[ring, z].tolist(), 0.01, 30e3, 201)  # window not full yet
+    assert not settled(np.c_[ring * 1.02, z].tolist(), 0.01, 30e3, 200)  # mean 2 % off the target
+    drift = ring * (1.0 + 0.04 * (np.arange(200) / 200 - 0.5))  # mean on target, the halves 2 % apart
+    assert not settled(np.c_[drift, z].tolist(), 0.01, 30e3, 200)
+    assert not settled(np.c_[ring, z + 0.1 * (np.arange(200) > 100)].tolist(), 0.01, 30e3, 200)  # network rearranged

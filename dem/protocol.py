@@ -53,8 +53,7 @@ from dem.runfolder import (
 #: the grains rearrange and the real K is orders of magnitude below the effective-medium one, which
 #: alone would make the servo crawl. Two caps: e_dot_max L / 2 with e_dot_max = I_p sqrt(P_target /
 #: rho) / (2 r_mean), and the speed at which K_EMT (an upper bound) would close half the error in
-#: one update (once P >= P_target / 2: in one compression-wave transit t_w, the delay after which the
-#: walls feel their own motion), so that a packing that suddenly stiffens cannot overshoot. A round ends when
+#: one update, so that a packing that suddenly stiffens cannot overshoot. A round ends when
 #: the pressure has settled (:func:`settled`) or at |P - P_target| <= servo_tol P_target with the jammed
 #: grains' E_kin <= 1000 relax_tol E_el at three successive updates; then the walls stop and the
 #: packing relaxes.
@@ -84,8 +83,7 @@ SERVO_WINDOW = 20
 SERVO_LAW = ("constant-speed compression to phi = 0.40, then isotropic wall servo: every 20 steps inward speed "
              "v = 0.3 u / t_w, u = (P_target - P) L / (6 K), K = secant dP/dln(1/V) over 20 updates within "
              "[1e-3, 1] K_EMT, t_w = L / sqrt(K_EMT / (phi rho)), |v| <= I_p sqrt(P_target/rho) L / (4 r_mean) and "
-             "<= the speed closing half the error at K_EMT per update (per max(update, t_w) once P >= P_target/2); "
-             "round ends when settled (over 5 compression-wave "
+             "<= the speed closing half the error per update at K_EMT; round ends when settled (over 5 compression-wave "
              "transits t_w: mean P within servo_tol P_target, the two half-windows' mean P within servo_tol P_target "
              "of each other, their mean Z of the non-rattlers within 0.02) or at |P - P_target| <= servo_tol P_target and "
              "E_kin(jammed) <= 1000 relax_tol E_el (3 updates), then relaxation at fixed walls")
@@ -731,11 +729,8 @@ class _Driver:
             if len(history) > SERVO_WINDOW and history[-1][0] - history[0][0] > 1e-9:
                 secant = (history[-1][1] - history[0][1]) / (history[-1][0] - history[0][0])
                 K = float(np.clip(secant, 1e-3 * K_emt, K_emt))
-            # the walls feel their own motion only once the compression wave has crossed the box: in a
-            # loaded packing the error is closed by at most half per transit t_w, not per update (half
-            # per update, with the response ~20 updates late at N = 8000, rang at +-10 % of P_target)
-            horizon = max(SERVO_EVERY * sim.dt, t_w) if P >= 0.5 * P_target else SERVO_EVERY * sim.dt
-            cap = min(d["servo_strain_rate"] * 0.5 * side, 0.5 * abs(P_target - P) * side / (6.0 * K_emt) / horizon)
+            cap = min(d["servo_strain_rate"] * 0.5 * side,
+                      0.5 * abs(P_target - P) * side / (6.0 * K_emt) / (SERVO_EVERY * sim.dt))
             speed = float(np.clip(SERVO_GAIN * (P_target - P) * side / (6.0 * K) / t_w, -cap, cap))
             sim.set_wall_velocities(speed * _box_normals(0.0))
             self.advance(SERVO_EVERY)

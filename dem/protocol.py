@@ -59,7 +59,7 @@ from dem.runfolder import (
 #: packing relaxes.
 SERVO_GAIN = 0.3
 #: The servo round's settling test (:func:`settled`), over a window of SETTLE_TRANSITS
-#: compression-wave transits of the box (at least SERVO_WINDOW updates, so that the walls' P,
+#: compression-wave transits of the box (at least SETTLE_MIN_UPDATES updates, so that the walls' P,
 #: which rings at the transit time, is averaged): the mean P within servo_tol of the target, the
 #: means of the window's two halves within servo_tol of each other (no drift), and their mean Z of
 #: the non-rattlers within SETTLE_DZ (the network no longer rearranges). The relaxation at fixed
@@ -71,6 +71,10 @@ SERVO_GAIN = 0.3
 #: N^(2/3): the 10^-3 exit that N = 1000 meets (after 441 000 steps) N = 8000 never met.
 SETTLE_TRANSITS = 5.0
 SETTLE_DZ = 0.02
+#: The settling window's least length in servo updates (4000 steps): in a small box 5 transits are a
+#: few hundred steps, too short to see the network's creep (40 grains: Z without rattlers still
+#: rising 2.6 -> 2.8 over 6000 steps at the target P, an exit there left a loose packing).
+SETTLE_MIN_UPDATES = 200
 
 #: Under pressure control the loose cloud is first compressed at the constant ``compression_speed``
 #: to this volume fraction, below jamming at any N (the wall layer lowers a small box's phi: 64
@@ -710,7 +714,7 @@ class _Driver:
             window = d.setdefault("servo_window", [])
             window.append([float(P), _z_no_rattlers(sim)])
             t_w = _servo_scales(inp, d["volume_spheres"] / float(np.prod(sides)), P_target, float(sides.mean()))[1]
-            records = _settle_records(t_w, SERVO_EVERY * sim.dt, SERVO_WINDOW)
+            records = _settle_records(t_w, SERVO_EVERY * sim.dt, SETTLE_MIN_UPDATES)
             del window[:-records]
             if d["servo_good"] >= 3 or settled(window, inp.servo_tol, P_target, records):
                 d["servo_exit"] = "E_kin(jammed) <= 1000 relax_tol E_el" if d["servo_good"] >= 3 else "settled"

@@ -285,7 +285,7 @@ def time_step(r_min: float, E: float, nu: float, rho: float, dt_factor: float) -
 #: transits t_w of the box (measured, docs/dem-protocol.md).
 ESTIMATE_PHI = 0.60
 ESTIMATE_Z = 5.0
-ESTIMATE_SETTLE_TRANSITS = 2000.0
+ESTIMATE_SETTLE_TRANSITS = 1000.0
 
 
 def estimate_cost(inputs: ShearInputs, r_min: float, r_mean: float, n: int, box_side: float,

@@ -183,3 +183,19 @@ def test_settled_needs_the_target_no_drift_and_a_still_network():
     drift = ring * (1.0 + 0.04 * (np.arange(200) / 200 - 0.5))  # mean on target, the halves 2 % apart
     assert not settled(np.c_[drift, z].tolist(), 0.01, 30e3, 200)
     assert not settled(np.c_[ring, z + 0.1 * (np.arange(200) > 100)].tolist(), 0.01, 30e3, 200)  # network rearranged
+
+
+def test_cost_estimate_counts_the_servo_and_the_quasi_static_period():
+    """Against the measured N = 1000 glass run at 30 kPa (docs/dem-protocol.md: 518 769 steps in all,
+    a shear period of 23 000 steps of 2.552e-7 s): the estimate within 2x of the steps (it was 4.6x
+    short without the servo's settling and the 200-transit period floor) and within 20 % of the period."""
+    from dem.protocol import estimate_cost
+
+    inputs = ShearInputs(n=1000, pressure=30e3, gamma_m=1e-3, cycles=2, shear_control="pressure", **GLASS)
+    side = (1000 * 4.0 / 3.0 * np.pi * 0.5e-3**3 * (1.0 + 0.2**2) / inputs.phi_initial) ** (1.0 / 3.0)
+    est = estimate_cost(inputs, 0.4e-3, 0.5e-3, 1000, side)
+    assert 0.5 < est["total_steps"] / 518_769 < 2.0
+    assert est["steps_per_cycle"] * est["dt"] == pytest.approx(23_000 * 2.552e-7, rel=0.2)
+    assert est["servo_settle_steps_guess"] > 0
+    assert est["total_steps"] == (est["compression_steps"] + est["servo_settle_steps_guess"]
+                                  + est["relaxation_steps_guess"] + 3 * est["steps_per_cycle"])

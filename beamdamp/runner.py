@@ -160,6 +160,10 @@ def _run(scene: Scene, outdir: Path, log) -> dict:
     choice, choice_warnings = None, []
     if MODELS[scene.model["kind"]].choose is not None:      # kind = "auto": the validity map picks the kind
         scene, choice, choice_warnings = MODELS[scene.model["kind"]].choose(scene)
+    elif scene.model["kind"] == "beam1d" and scene.analysis["type"] in ("modal", "frf", "transient"):
+        from beamdamp.plane2d.auto import beam1d_kinematics_warnings
+
+        choice_warnings = beam1d_kinematics_warnings(scene)
     beam = MODELS[scene.model["kind"]].build(scene)
     if not isinstance(beam, BeamModel):
         raise TypeError(f"model kind {scene.model['kind']!r} built a {type(beam).__name__}, which lacks members of "

@@ -162,6 +162,42 @@ def choose_kind(scene):
     return _resolved(scene, "beam1d", beam1d_extra), record, warnings
 
 
+def beam1d_kinematics_warnings(scene) -> list[str]:
+    """For a scene that runs beam1d by its own choice (``kind = "beam1d"``, the default): a warning
+    when the validity map expects beam1d's kinematics (shear-only core, one common deflection) to
+    miss ``DEFAULT_ETA_TOLERANCE`` on the loss factor (on the frequency for an elastic core) at the
+    highest flexural mode the analysis covers (``_mode_number``), naming the kinds that model the
+    core's thickness motion. No warning where the map expects beam1d to hold. A scene whose core
+    has no Poisson's ratio is read at the map's worst nu_c.
+
+    Example: ``beam1d_kinematics_warnings(load_scene("examples/plane2d_thick_core.toml"))``."""
+    from beamdamp.plane2d.validity import load_map
+
+    params, _ = _map_parameters(scene)
+    vmap = load_map()
+    elastic = scene.core.model == "elastic"
+    what = "frequency" if elastic else "loss factor"
+
+    def error_at(mode):
+        expected = vmap.expected(params["h_c/L"], params["G_c/E_f"], params["nu_c"], params["h_f/L"], mode)
+        return expected["frequency" if elastic else "loss_factor"], expected
+
+    # the errors grow with the mode number: where the map's highest mode holds, every mode does, and
+    # the modes an frf covers need not be counted (a beam1d eigen-solve)
+    if error_at(vmap.n_modes)[0] <= DEFAULT_ETA_TOLERANCE:
+        return []
+    mode, counted = _mode_number(scene)
+    error, expected = error_at(mode)
+    if error <= DEFAULT_ETA_TOLERANCE:
+        return []
+    where = (f"h_c/L = {params['h_c/L']:.3g}, G_c/E_f = {params['G_c/E_f']:.3g}, flexural mode {mode} ({counted})"
+             + ("; the scene lies outside the map, " + "; ".join(expected["outside"]) + ": its nearest value"
+                if expected["outside"] else ""))
+    return [f"model beam1d past its kinematics: the validity map expects a {what} error of {error:.1%} "
+            f"(> {DEFAULT_ETA_TOLERANCE:.0%}) at {where}; model.kind = \"plane2d\" (or \"auto\") models the "
+            "core's thickness motion (docs/plane2d.md, validity map)"]
+
+
 def _build_auto(scene):
     resolved, _, _ = choose_kind(scene)
     return MODELS[resolved.model["kind"]].build(resolved)

@@ -203,3 +203,19 @@ def test_simulate_prints_the_model_choice_once(tmp_path, capsys):
     assert main(["simulate", str(path), "-o", str(tmp_path / "out")]) == 0
     lines = capsys.readouterr().out.splitlines()
     assert [i for i, line in enumerate(lines) if line.startswith("model choice: beam1d (kind = auto)")] == [1]
+
+
+def test_beam1d_past_its_kinematics_warns_and_a_thin_core_does_not():
+    """``kind = "beam1d"`` (the default) on the issue's thick soft core: the summary warns that the
+    map expects beam1d's eta of flexural mode 3 ~30 % off (directly measured 33.7 %) and names
+    plane2d; the thin core of the same scene gets no such warning (its expected error < 2 %)."""
+    data = example_scene(model={"kind": "beam1d"})
+    data["analysis"]["modes"] = 3
+    summary = beamdamp.run(data)
+    warned = [w for w in summary.get("warnings", []) if "past its kinematics" in w]
+    expected = load_map().expected(0.1, 0.2e6 / 70e9, 0.45, 0.005, mode=3)["loss_factor"]
+    assert len(warned) == 1 and f"{expected:.1%}" in warned[0] and "plane2d" in warned[0]
+    data["layers"]["core"]["thickness"] = 0.5e-3
+    data["materials"]["foam"]["G"] = 1e6
+    summary = beamdamp.run(data)
+    assert not [w for w in summary.get("warnings", []) if "past its kinematics" in w]

@@ -294,6 +294,10 @@ class CoreBeam:
             self._cache = (psi, self.law.stress(state))
         return self._cache
 
+    def point_values(self, state, point: int) -> tuple[float, float]:
+        """(gamma, tau in Pa) of core point ``point`` in a committed state (what a transient records)."""
+        return state.gamma[point], np.ravel(self.law.stress(state))[point]
+
     def energy(self, u: np.ndarray, state):
         """(stored, dissipated) in J: faces' strain energy + core free energy; core dissipation."""
         last = self._last

@@ -158,7 +158,7 @@ def linear_shape(beam, law, mode: int):
     deflection over the span."""
     from beamdamp.analyses.modal import solve_modes
 
-    modes = solve_modes(beam, small_amplitude_modulus(law, beam.w_core.size), mode)
+    modes = solve_modes(beam, small_amplitude_modulus(law, beam.x_core.size), mode)
     phi = np.real(modes.vectors[:, mode - 1])
     w_ref = beam.peak_deflection(phi)[1].real
     if modes.kind[mode - 1] != "bending" or abs(w_ref) < 1e-12 * np.max(np.abs(phi)):
@@ -389,7 +389,6 @@ def simulate(core, u0, v0, force, dt: float, n_steps: int, alpha: float = -0.05,
         run.step, run.dt = load_checkpoint(resume, nm, dt, n_steps, h)
         run.start_step = run.step
     dt, j0 = run.dt, run.step
-    law = core.law
     energy_columns = [ENERGY_FIELDS.index(x) for x in RECORDED]
 
     def fill(j):                        # row j of the histories from the current state
@@ -398,8 +397,7 @@ def simulate(core, u0, v0, force, dt: float, n_steps: int, alpha: float = -0.05,
             h.w[j] = probes @ nm.u
         h.energy[j] = [getattr(nm.acc, x) for x in RECORDED]
         if point is not None:
-            h.gamma_point[j] = nm.state.gamma[point]
-            h.tau_point[j] = np.ravel(law.stress(nm.state))[point]
+            h.gamma_point[j], h.tau_point[j] = core.point_values(nm.state, point)
 
     marks = sorted(set().union(*(r.stops(n_steps) for r in recorders)) | {n_steps})
     at_mark = set(marks)
@@ -501,7 +499,13 @@ def run_transient(scene, beam, outdir: Path) -> dict:
     if not hasattr(law, "update"):
         raise ValueError(f"materials.{scene.layers['core'].material}: the core law has no time-domain "
                          "update; a transient needs a dahl, file, granular or elastic core")
-    core = CoreBeam(beam, law)
+    plane2d = beam.model_kind == "plane2d"
+    if plane2d:             # the 2D section: sparse matrices, Python Newton loops (beamdamp.plane2d.transient)
+        from beamdamp.plane2d.transient import plane2d_core
+
+        core = plane2d_core(scene, beam)
+    else:
+        core = CoreBeam(beam, law)
     u0, v0, force, f_exc, what = build_excitation(beam, law, exc, p["duration"])
     dt = choose_time_step(p, f_exc)
     theta = p["theta"] if p["scheme"] == "energy-consistent" else None
@@ -523,7 +527,15 @@ def run_transient(scene, beam, outdir: Path) -> dict:
     point = int(np.argmax(np.abs(core.gamma(shape))))
     outdir = Path(outdir)
     checkpoint = outdir / "transient_checkpoint.npz"
-    frames = VtkFrames(outdir, beam, law, p["vtk_frames"]) if scene.output["vtk"] and p["vtk_frames"] > 0 else None
+    if scene.output["vtk"] and p["vtk_frames"] > 0:
+        if plane2d:
+            from beamdamp.plane2d.transient import Plane2DFrames
+
+            frames = Plane2DFrames(outdir, core, p["vtk_frames"])
+        else:
+            frames = VtkFrames(outdir, beam, law, p["vtk_frames"])
+    else:
+        frames = None
     recorders = [TransientCsv(outdir / "transient.csv")] + ([frames] if frames else []) + (
         [Checkpoint(checkpoint, p["checkpoint_every"])] if p["checkpoint_every"] else []) + (
         [ProgressBar()] if p["progress"] else [])

@@ -12,9 +12,10 @@ A granular (Dahl-family, amplitude-dependent) core: the law at its small-amplitu
 with the bulk modulus K (``materials.NAME.K``, Pa; for ``model = "granular"`` the effective-medium
 K_EMT by default) for the modes, nu = (3K - 2G_T)/2(3K + G_T), and with ``analysis.amplitudes``
 the equivalent-linear curves of ``beamdamp.plane2d.granular`` (``pressure_coupling`` = false: p =
-P0 at every point). Analyses: ``modal``, and ``frf`` (a direct complex solve per frequency; a
+P0 at every point). Analyses: ``modal``, ``frf`` (a direct complex solve per frequency; a
 granular core's at the force ``analysis.force``, equivalent-linear:
-``GranularCore2D.harmonic_response``). Refused in one line: another core law, another analysis,
+``GranularCore2D.harmonic_response``) and ``transient`` for elastic and granular cores
+(``beamdamp.plane2d.transient``). Refused in one line: another core law, another analysis,
 a granular FRF's ``transient_check``, and the beam1d-only modal option ``mse``.
 
 Example (TOML)::
@@ -38,7 +39,7 @@ from beamdamp.plane2d.model import (DEFAULT_CORE_ELEMENTS, DEFAULT_ELEMENTS, DEF
 from beamdamp.scene import Key, _elements_check, _material_path, one_of, register_model
 
 DEFAULT_SCENE_LAYER_ELEMENTS = [DEFAULT_LAYER_ELEMENTS, DEFAULT_CORE_ELEMENTS, DEFAULT_LAYER_ELEMENTS]
-ANALYSES = ("modal", "frf")
+ANALYSES = ("modal", "frf", "transient")
 LINEAR_CORES = ("elastic", "viscoelastic")
 
 

@@ -178,7 +178,7 @@ def test_granular_core_without_amplitudes_gives_the_small_amplitude_modes():
     ({"model": {"kind": "plane2d", "elements": 0}}, "model.elements"),
     ({"analysis": {"type": "modal", "mse": True}}, "analysis.mse"),
     ({"analysis": {"type": "transient", "duration": 0.1,
-                   "excitation": {"kind": "initial-deflection", "amplitude": 1e-4}}}, "analysis.type"),
+                   "excitation": {"kind": "initial-deflection", "amplitude": 1e-4}}}, "materials.foam.model"),
 ])
 def test_refused_parameters(change, key):
     data = scene_dict()

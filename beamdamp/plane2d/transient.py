@@ -1,0 +1,353 @@
+"""``transient`` for ``[model] kind = "plane2d"``: the 2D section in time, through the shared stepper.
+
+M a + f_int(u, history) = f(t) on the free dofs of a ``Plane2D`` model, integrated by
+``beamdamp.newmark.Newmark`` (the energy-consistent scheme or HHT-alpha, sub-stepping, energy
+accounts, the recorders of ``beamdamp.nonlinear.transient.simulate``) with the Newton loops of
+``newmark.PythonStep`` on sparse matrices (SuperLU): the banded compiled steps of beam1d do not
+apply to the 2D mesh. Two cores:
+
+- **elastic** (``model = "elastic"``): f_int = K u, K = sum_j G_j K_j; the Newton matrix
+  c_m M + c_k K is factorised once per (c_m, c_k) and kept.
+- **granular** (a Dahl law, n_D = 1, G_NL = 0), plane strain: at each core quadrature point the
+  continuum law of docs/theory-law.md, Sec. 12, with the tensor Dahl element
+  (``constitutive.continuum.dahl_tensor_increment``, exact over each straight increment):
+
+      sigma = K tr(eps) I + 2 G_E e + s_D,   psi = K tr(eps)^2/2 + G_E e:e + s_D:s_D/(4 G_D)
+
+  (stress increments about the prestressed state -P0 I, whose work is not booked; friction limit
+  c = mu_D P0, no pressure coupling). In simple shear it is the 1D law exactly. The energy-consistent
+  scheme takes the exact mean stress over the step (linear parts at the mid-step strain, s_D,mean),
+  so du . f_mean = Delta psi + D at every point. The Newton matrix takes at each point the exact
+  derivative of that mean (bulk K, G_E, and the Dahl element's isotropic plus rank-one term;
+  not symmetric), assembled as B^T diag(w D_q) B; SuperLU with pivoting.
+
+A viscoelastic core (G* = G(1 + i eta)) has no time-domain form in beam1d either: refused with the
+same line. Refused in one line as well: a granular core in plane stress (sigma_yy = 0 would need a
+local iteration per point: not done), ``n_D`` != 1 or ``G_NL`` != 0, ``pressure_coupling = true``.
+
+Example::
+
+    core = Plane2DCore(model)                        # elastic core
+    nm = Newmark(core.structure(), u0, v0, state0=core.initial_state(), scheme=energy_consistent(0.005))
+    nm.step(dt)
+"""
+
+from __future__ import annotations
+
+import time
+from typing import NamedTuple
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from constitutive.continuum import contract
+from beamdamp.newmark import PythonStep, Structure
+from beamdamp.nonlinear.core import FastCSR
+from beamdamp.nonlinear.recorders import VtkFrames
+
+
+_EPS = float(np.finfo(float).eps)
+# engineering strain (eps_xx, eps_zz, gamma) -> deviator (xx, yy, zz, xz) of plane strain, the tensor
+# metric (A : B = A^T W B), P^T W P and m m^T (m = (1, 1, 0): the trace)
+_P = np.array([[2 / 3, -1 / 3, 0.0], [-1 / 3, -1 / 3, 0.0], [-1 / 3, 2 / 3, 0.0], [0.0, 0.0, 0.5]])
+_W = np.array([1.0, 1.0, 1.0, 2.0])
+_PWP = _P.T @ (_W[:, None] * _P)
+_MM = np.outer([1.0, 1.0, 0.0], [1.0, 1.0, 0.0])
+
+
+class TensorState(NamedTuple):
+    """Committed state of the core points: engineering shear strain ``gamma`` (gamma_xz), the
+    strains ``e_xx``, ``e_zz`` (eps_yy = 0), the Dahl deviator ``s_D`` (n_q, 4: xx, yy, zz, xz, Pa)
+    and the accumulated ``dissipated`` energy per volume (J/m^3)."""
+
+    gamma: np.ndarray
+    e_xx: np.ndarray
+    e_zz: np.ndarray
+    s_D: np.ndarray
+    dissipated: np.ndarray
+
+
+def _splu(J):
+    """SuperLU of the symmetric positive definite Newton matrix (symmetric ordering, no pivoting)."""
+    return spla.splu(sp.csc_matrix(J), permc_spec="MMD_AT_PLUS_A",
+                     options={"SymmetricMode": True, "DiagPivotThresh": 0.0}).solve
+
+
+class Plane2DCore:
+    """The time-domain internal force of a ``Plane2D`` model and its core (module docstring).
+
+    ``model``: ``beamdamp.plane2d.model.Plane2D``; ``law``: None or a linear-elastic law (the model's
+    own layers), or a ``constitutive.DahlLaw`` (n_D = 1, G_NL = 0) with ``bulk_modulus`` K (Pa), the
+    model in plane strain. ``timings``: seconds spent in point kernels, assembly (Newton matrix data),
+    factorisations, solves and the sparse products (the benchmark's cost breakdown).
+
+    Example: ``Plane2DCore(model, DahlLaw(G_E=18e6, G_D=39e6, mu_D=0.14, P=3e4), bulk_modulus=121e6)``.
+    """
+
+    def __init__(self, model, law=None, bulk_modulus: float | None = None) -> None:
+        from beamdamp.plane2d.granular import point_operators
+
+        self.model, self.law = model, law
+        self.granular = law is not None and hasattr(law, "mu_D")
+        self.timings = dict.fromkeys(("point_kernels", "assembly", "factorisation", "solve", "products"), 0.0)
+        self.factorisations = 0
+        self.M = FastCSR(model.M)
+        ops = point_operators(model, model.core)
+        self.w = ops["w"]
+        self._B = sp.vstack([ops["E_xx"], ops["E_zz"], ops["G_xz"]]).tocsr()   # (3 n_q, n): eps_xx, eps_zz, gamma
+        self._nq = self.w.size
+        if self.granular:
+            if model.plane != "strain":
+                raise ValueError('model.plane = "stress": a granular core\'s plane2d transient needs plane = "strain" '
+                                 "(sigma_yy = 0 with a hysteretic deviator needs a local iteration per point: not yet)")
+            if getattr(law, "n_D", 1.0) != 1.0 or getattr(law, "G_NL", 0.0) != 0.0:
+                raise ValueError(f"the core law's n_D = {law.n_D:g}, G_NL = {law.G_NL:g}: the plane2d transient's "
+                                 "tensor Dahl element needs n_D = 1 and G_NL = 0")
+            self.K = float(bulk_modulus)
+            self.G_E, self.G_D, self.c = float(law.G_E), float(law.G_D), float(law.threshold)
+            self.Kf = FastCSR(model.stiffness(G_core=0.0))
+            # the point tangents D_q (3 x 3 in eps_xx, eps_zz, gamma) as one block-diagonal matrix
+            nq = self._nq
+            i, j = np.meshgrid(np.arange(3), np.arange(3), indexing="ij")
+            self._D_rows = (i.ravel()[:, None] * nq + np.arange(nq)).ravel()
+            self._D_cols = (j.ravel()[:, None] * nq + np.arange(nq)).ravel()
+            self._Bsp, self._BtSp = self._B, self._B.T.tocsr()
+            self._KfB = FastCSR(sp.vstack([self.Kf.sparse, self._B]))
+            self._Bt = FastCSR(self._B.T)
+        else:
+            self.Kf = FastCSR(model.stiffness())                     # the whole linear K
+            self.G_core = float(np.real(model.layers[model.core].G))
+        self._lu_key, self._lu = None, None
+        self._mass_lu = None
+        self._absK = None
+
+    # ------------------------------------------------------------------ state and records
+    def initial_state(self) -> TensorState:
+        z = np.zeros(self._nq)
+        return TensorState(z.copy(), z.copy(), z.copy(), np.zeros((self._nq, 4)), z.copy())
+
+    def gamma(self, u: np.ndarray) -> np.ndarray:
+        """Core shear strain gamma_xz at the points of the free-dof vector ``u``."""
+        return (self._B @ u)[2 * self._nq:]
+
+    def point_values(self, state: TensorState, point: int) -> tuple[float, float]:
+        """(gamma_xz, tau_xz in Pa) of core point ``point`` in a committed state."""
+        g = float(state.gamma[point])
+        if not self.granular:
+            return g, self.G_core * g
+        return g, float(self.G_E * g + state.s_D[point, 3])
+
+    def point_stresses(self, state: TensorState) -> dict[str, np.ndarray]:
+        """sigma_xx, sigma_zz, tau_xz and the mean stress increment p - P0 = -(tr sigma)/3 (Pa) at
+        the core points of a committed state."""
+        from constitutive.continuum import deviator_plane_strain
+
+        tr, dev = deviator_plane_strain(state.e_xx, state.e_zz, state.gamma)
+        if not self.granular:
+            lam = float(np.real(self.model.layers[self.model.core].lame(self.model.plane)))
+            G = self.G_core
+            sxx, szz = lam * tr + 2 * G * state.e_xx, lam * tr + 2 * G * state.e_zz
+            syy = 0.0 if self.model.plane == "stress" else self._lam3() * tr
+            return {"stress_xx": sxx, "stress_zz": szz, "stress_xz": G * state.gamma,
+                    "mean_stress": -(sxx + syy + szz) / 3.0}
+        s = 2.0 * self.G_E * dev + state.s_D
+        return {"stress_xx": self.K * tr + s[:, 0], "stress_zz": self.K * tr + s[:, 2], "stress_xz": s[:, 3],
+                "mean_stress": -self.K * tr}
+
+    def _lam3(self) -> float:
+        nu = self.model.layers[self.model.core].nu
+        return 2.0 * self.G_core * nu / (1.0 - 2.0 * nu)
+
+    # ------------------------------------------------------------------ mechanics
+    def _strains(self, u):
+        t0 = time.perf_counter()
+        if self.granular:
+            KB = self._KfB @ u
+            n = self.model.n
+            Kfu, e = KB[:n], KB[n:]
+        else:
+            Kfu, e = None, self._B @ u
+        self.timings["products"] += time.perf_counter() - t0
+        nq = self._nq
+        return Kfu, e[:nq], e[nq:2 * nq], e[2 * nq:]
+
+    def _increment(self, u, state):
+        """Point values of the straight increment from the committed ``state`` to ``u``."""
+        from constitutive.continuum import dahl_tensor_increment, deviator_plane_strain
+
+        Kfu, exx, ezz, gam = self._strains(u)
+        t0 = time.perf_counter()
+        tr0, dev0 = deviator_plane_strain(state.e_xx, state.e_zz, state.gamma)
+        tr1, dev1 = deviator_plane_strain(exx, ezz, gam)
+        de = dev1 - dev0
+        step = dahl_tensor_increment(state.s_D, de, self.G_D, self.c)
+        trial = TensorState(gam, exx, ezz, step.s1, state.dissipated + step.dissipation)
+        self.timings["point_kernels"] += time.perf_counter() - t0
+        return Kfu, (tr0, dev0), (tr1, dev1), de, step, trial
+
+    def _core_force(self, tr, dev, s_D):
+        """B^T (w sigma) of the point stresses sigma = K tr I + 2 G_E dev + s_D."""
+        t0 = time.perf_counter()
+        s = 2.0 * self.G_E * dev + s_D
+        vol = self.K * tr
+        sig = np.concatenate([vol + s[:, 0], vol + s[:, 2], s[:, 3]]) * np.tile(self.w, 3)
+        f = self._Bt @ sig
+        self.timings["products"] += time.perf_counter() - t0
+        return f
+
+    def internal(self, u: np.ndarray, state):
+        """(f_int, tangent, trial_state) at u from the committed ``state`` (newmark.Structure)."""
+        if not self.granular:
+            t0 = time.perf_counter()
+            Ku = self.Kf @ u
+            self.timings["products"] += time.perf_counter() - t0
+            _, exx, ezz, gam = self._strains(u)
+            return Ku, None, state._replace(gamma=gam, e_xx=exx, e_zz=ezz)
+        Kfu, _, (tr1, dev1), de, step, trial = self._increment(u, state)
+        return Kfu + self._core_force(tr1, dev1, step.s1), (step.end_tangent, 2.0 * self.G_E, 1.0), trial
+
+    def internal_mean(self, u_n: np.ndarray, u: np.ndarray, state):
+        """Exact mean internal force over the straight path u_n -> u (energy-consistent scheme) and
+        twice its derivative (the solver is called with c_k = 1/2): module docstring."""
+        if not self.granular:
+            t0 = time.perf_counter()
+            f = self.Kf @ (0.5 * (u_n + u))
+            self.timings["products"] += time.perf_counter() - t0
+            _, exx, ezz, gam = self._strains(u)
+            return f, None, state._replace(gamma=gam, e_xx=exx, e_zz=ezz)
+        Kfu, (tr0, dev0), (tr1, dev1), de, step, trial = self._increment(u, state)
+        Kfu_n = self.Kf @ u_n
+        f = 0.5 * (Kfu_n + Kfu) + self._core_force(0.5 * (tr0 + tr1), 0.5 * (dev0 + dev1), step.s_mean)
+        return f, (step.mean_tangent, self.G_E, 2.0), trial
+
+    def energy(self, u: np.ndarray, state):
+        """(stored, dissipated) in J: strain energy of the faces (and of an elastic core), the core's
+        free energy; the core's accumulated dissipation."""
+        if not self.granular:
+            return 0.5 * float(u @ (self.Kf @ u)), 0.0
+        from constitutive.continuum import contract, deviator_plane_strain
+
+        tr, dev = deviator_plane_strain(state.e_xx, state.e_zz, state.gamma)
+        psi = 0.5 * self.K * tr ** 2 + self.G_E * contract(dev, dev) + contract(state.s_D, state.s_D) / (4 * self.G_D)
+        return 0.5 * float(u @ (self.Kf @ u)) + float(self.w @ psi), float(self.w @ state.dissipated)
+
+    def _core_stiffness(self, tangent, G_el: float, scale: float) -> sp.csr_matrix:
+        """B^T diag_q(w_q D_q) B with the point tangents D_q (3 x 3 in the engineering strains
+        eps_xx, eps_zz, gamma) D = K m m^T + scale [(G_el + alpha) P^T W P + (P^T W b)(P^T q)^T], from
+        the deviator's tangent (alpha, b, q) of ``constitutive.continuum.TensorIncrement``; m =
+        (1, 1, 0), P the deviator map, W the tensor metric. The end (HHT): G_el = 2 G_E, scale 1; the
+        mean (energy-consistent, solver called with c_k = 1/2): G_el = G_E, scale 2."""
+        alpha, b, q = tangent
+        D = self.K * _MM + scale * ((G_el + np.asarray(alpha))[:, None, None] * _PWP
+                                    + ((b * _W) @ _P)[:, :, None] * (q @ _P)[:, None, :])
+        data = (D.transpose(1, 2, 0) * self.w).ravel()
+        nq3 = 3 * self._nq
+        Dblk = sp.csr_matrix((data, (self._D_rows, self._D_cols)), shape=(nq3, nq3))
+        return (self._BtSp @ (Dblk @ self._Bsp)).tocsr()
+
+    def solver(self, M, C, tangent, c_m: float, c_c: float, c_k: float):
+        """Sparse LU of the Newton matrix c_m M + c_k K_t; returns solve(rhs) (timed)."""
+        if not self.granular and self._lu_key == (c_m, c_k):
+            return self._timed(self._lu)
+        t0 = time.perf_counter()
+        if self.granular:
+            J = c_k * (self.Kf.sparse + self._core_stiffness(*tangent)) + c_m * self.M.sparse
+        else:
+            J = c_k * self.Kf.sparse + c_m * self.M.sparse
+        t1 = time.perf_counter()
+        # the granular Newton matrix is not symmetric (the Dahl element's rank-one term): pivoting LU
+        lu = spla.splu(sp.csc_matrix(J)).solve if self.granular else _splu(J)
+        t2 = time.perf_counter()
+        self.timings["assembly"] += t1 - t0
+        self.timings["factorisation"] += t2 - t1
+        self.factorisations += 1
+        if not self.granular:
+            self._lu_key, self._lu = (c_m, c_k), lu
+        return self._timed(lu)
+
+    def _timed(self, solve):
+        def timed(rhs):
+            t0 = time.perf_counter()
+            x = solve(rhs)
+            self.timings["solve"] += time.perf_counter() - t0
+            return x
+
+        return timed
+
+    def roundoff(self, u: np.ndarray) -> float:
+        """eps ||abs(K) abs(u)|| (N): the round-off of K u (faces' axial stiffness against a bending
+        force: ~1e-6 of it), the floor of the Newton residual test."""
+        if self._absK is None:
+            K = self.Kf.sparse
+            if self.granular:
+                zero = np.zeros((self._nq, 4))
+                K = K + self._core_stiffness((np.full(self._nq, 2 * self.G_D), zero, zero), 2 * self.G_E, 1.0)
+            self._absK = FastCSR(abs(K))
+        return _EPS * float(np.linalg.norm(self._absK @ np.abs(u)))
+
+    def mass_solve(self, rhs: np.ndarray) -> np.ndarray:
+        """M^-1 rhs (initial accelerations)."""
+        if self._mass_lu is None:
+            self._mass_lu = _splu(self.M.sparse)
+        return self._mass_lu(rhs)
+
+    def structure(self) -> Structure:
+        """This model as a ``newmark.Structure`` stepping with ``newmark.PythonStep``."""
+        s = Structure(M=self.M, internal=self.internal, energy=self.energy, solver=self.solver,
+                      mass_solve=self.mass_solve, internal_mean=self.internal_mean, roundoff=self.roundoff)
+        s.step = PythonStep(s)
+        return s
+
+
+def plane2d_core(scene, model) -> Plane2DCore:
+    """The ``Plane2DCore`` of a scene's plane2d model: its core law (a law without a point kernel,
+    e.g. viscoelastic, refused in beam1d's words) and, for a granular core, the bulk modulus of
+    ``beamdamp.plane2d.scene.core_bulk_modulus``."""
+    from beamdamp.nonlinear.core import _NO_KERNEL
+    from beamdamp.plane2d.scene import core_bulk_modulus
+
+    law = scene.core.law
+    name = f"materials.{scene.layers['core'].material}"
+    if not hasattr(law, "kernel"):
+        raise ValueError(f"{name}.model = {scene.core.model!r}: " + _NO_KERNEL.format(type(law).__name__))
+    if hasattr(law, "mu_D") and (getattr(law, "n_D", 1.0) != 1.0 or getattr(law, "G_NL", 0.0) != 0.0):
+        raise ValueError(f"{name}: n_D = {law.n_D:g}, G_NL = {law.G_NL:g}: the plane2d transient's tensor Dahl element "
+                         "needs n_D = 1 and G_NL = 0 (beam1d integrates the others)")
+    if hasattr(law, "mu_D"):
+        return Plane2DCore(model, law, core_bulk_modulus(scene, 'a plane2d transient'))
+    return Plane2DCore(model)
+
+
+class Plane2DFrames(VtkFrames):
+    """``frames`` VTK frames of the deformed 2D mesh at evenly spaced steps
+    (``beamdamp.output.vtk.write_plane2d_vtu``; the core elements' stresses are the element means
+    of the point stresses of the committed state, ``dissipation_density`` the core's accumulated
+    dissipation since t = 0, J/m^3, element mean; 0 in the faces), and at the end of a completed
+    run ``transient.pvd`` over every frame present (``files``): beam1d's ``VtkFrames`` with the
+    2D writer."""
+
+    def __init__(self, outdir, core: Plane2DCore, frames: int):
+        super().__init__(outdir, core.model, core.law, frames)
+        self.core = core
+
+    def mark(self, run) -> None:
+        from beamdamp.output.vtk import write_plane2d_vtu
+
+        if run.step not in self.steps:
+            return
+        model, core = self.core.model, self.core
+        state, u = run.nm.state, run.nm.u
+        in_core = np.flatnonzero(model.element_layer == model.core)
+        w = core.w.reshape(in_core.size, -1)
+        base = model.cell_fields(u)           # the faces' stresses from their own moduli
+        fields = {"stress_xx": base["stress"][:, 0].real, "stress_zz": base["stress"][:, 1].real,
+                  "stress_xz": base["stress"][:, 2].real, "mean_stress": base["mean_stress"].real,
+                  "dissipation_density": np.zeros(model.element_layer.size)}
+        points = core.point_stresses(state) | {"dissipation_density": state.dissipated}
+        for name, values in points.items():
+            fields[name] = fields[name].copy()
+            fields[name][in_core] = (values.reshape(w.shape) * w).sum(axis=1) / w.sum(axis=1)
+        folder = self.outdir / "transient"
+        folder.mkdir(parents=True, exist_ok=True)
+        write_plane2d_vtu(folder / f"frame_{run.step:08d}.vtu", model, u, cell_data=fields)

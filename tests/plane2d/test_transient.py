@@ -1,0 +1,207 @@
+"""plane2d transient (beamdamp.plane2d.transient): the 2D section through the shared Newmark driver.
+
+Oracles: the elastic free decay's frequency against the model's own modes (the trapezoidal rule's
+period elongation (N/pi) arctan(pi/N) - 1 is the only difference) and its loss factor against the
+scheme's booked 2 pi theta / N; second order in dt (theta = 0); the energy account closed; the tensor
+Dahl element equal to the 1D law in simple shear; a granular core's balance closed to round-off of
+the point energies; refusals in one line."""
+
+from __future__ import annotations
+
+import math
+import sys
+import tomllib
+import copy
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from constitutive import DahlLaw
+from constitutive.continuum import contract, dahl_tensor_increment, deviator_plane_strain
+
+import beamdamp
+from beamdamp.newmark import Newmark, energy_consistent
+from beamdamp.nonlinear.transient import frequency_error
+from beamdamp.plane2d.exact import Layer
+from beamdamp.plane2d.model import Plane2D, solve_modes
+from beamdamp.plane2d.transient import Plane2DCore
+
+sys.path.insert(0, str(Path(__file__).parent))
+from example_scene import example_scene  # noqa: E402
+
+DECAY = Path(__file__).resolve().parents[2] / "examples" / "granular_cantilever_decay.toml"
+
+
+def _thick(n=20, layer_elements=(1, 2, 1), plane="stress"):
+    al = Layer.from_E(1e-3, E=70e9, nu=0.33, density=2700)
+    core = Layer(20e-3, G=0.2e6, nu=0.45, density=1000)
+    return Plane2D(length=0.2, width=0.01, layers=[al, core, al], support="simply-supported", plane=plane,
+                   n_elements=n, layer_elements=layer_elements)
+
+
+def _free_decay(model, core, steps_per_period, periods, theta, amplitude=1e-4):
+    modes = solve_modes(model, 1)
+    phi = np.real(modes.vectors[:, 0])
+    phi *= amplitude / model.peak_deflection(phi)[1].real
+    f = float(modes.frequency_hz[0])
+    dt = 1.0 / (steps_per_period * f)
+    nm = Newmark(core.structure(), phi, 0 * phi, state0=core.initial_state(), scheme=energy_consistent(theta))
+    x_ref = model.peak_deflection(phi)[0]
+    P = model.deflection_operator([x_ref])
+    t, w = [0.0], [float((P @ nm.u)[0])]
+    for _ in range(int(periods * steps_per_period)):
+        nm.step(dt)
+        t.append(nm.t)
+        w.append(float((P @ nm.u)[0]))
+    return np.array(t), np.array(w), f, nm
+
+
+def test_elastic_free_decay_frequency_and_loss_factor_are_the_modes_and_the_schemes():
+    from beamdamp.damping import envelope_decay
+
+    model = _thick()
+    N, theta = 50, 0.005
+    t, w, f, nm = _free_decay(model, Plane2DCore(model), N, 8, theta)
+    decay = envelope_decay(t, w)
+    f_decay = np.median([d["frequency_hz"] for d in decay])
+    eta = np.median([d["loss_factor"] for d in decay])
+    # the discrete mode's frequency, with the trapezoidal rule's period elongation (-0.13 % at N = 50)
+    assert f_decay / f - 1 == pytest.approx(frequency_error(N), abs=2e-4)
+    assert abs(f_decay / f - 1) < 5e-3
+    assert eta == pytest.approx(2 * math.pi * theta / N, rel=0.03)
+    E = nm.energy()
+    assert E.balance_error < 1e-6          # the round-off of K u (eps ||abs(K) abs(u)|| ~ 1e-6 ||K u||)
+    assert E.algorithmic / E.work_in == pytest.approx(1 - math.exp(-2 * math.pi * eta * 8), rel=0.05)
+
+
+def test_elastic_response_is_second_order_in_dt():
+    # theta = 0: from the mode shape, the exact semi-discrete motion is phi cos(omega t); the error at
+    # t = 2.25 periods (a zero crossing: the phase error enters linearly, not squared) falls like dt^2
+    model = _thick(n=10)
+    errors = []
+    for N in (16, 32, 64):
+        t, w, f, _ = _free_decay(model, Plane2DCore(model), N, 2.25, 0.0)
+        errors.append(abs(w[-1] / w[0] - math.cos(2 * math.pi * f * t[-1])))
+    orders = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
+    assert np.all(np.abs(orders - 2.0) < 0.15), orders
+
+
+def _simple_shear_path():
+    return 3e-4 * np.sin(np.linspace(0, 6 * np.pi, 301)) * np.linspace(0.2, 1.0, 301)
+
+
+def test_tensor_dahl_element_is_the_1d_law_in_simple_shear():
+    law = DahlLaw(G_E=18.1e6, G_D=39.4e6, mu_D=0.14, P=3e4)
+    g = _simple_shear_path()
+    tau_1d = law.stress_history(g)
+    state = law.initial_state(())
+    s, D, tau = np.zeros(4), 0.0, [0.0]
+    for k in range(1, g.size):
+        _, dev0 = deviator_plane_strain(0.0, 0.0, g[k - 1])
+        _, dev1 = deviator_plane_strain(0.0, 0.0, g[k])
+        step = dahl_tensor_increment(s, dev1 - dev0, law.G_D, law.threshold)
+        s = step.s1
+        D += step.dissipation
+        tau.append(s[3] + law.G_E * g[k])
+        state = law.update(state, np.array(g[k]))[2]
+    assert np.max(np.abs(np.array(tau) - tau_1d)) < 1e-13 * np.max(np.abs(tau_1d))
+    assert D == pytest.approx(float(state.dissipated), rel=1e-13)
+
+
+def test_tensor_dahl_element_stays_within_its_von_mises_limit_and_dissipates():
+    rng = np.random.default_rng(3)
+    G_D, c = 40e6, 4e3
+    s = np.zeros(4)
+    for _ in range(200):
+        de = rng.normal(size=4) * 2e-5
+        de[:3] -= de[:3].mean()                        # a deviator
+        s1, s_mean, d = dahl_tensor_increment(s, de, G_D, c)[:3]
+        assert d >= -1e-12 * abs(contract(s_mean, de))
+        assert math.sqrt(contract(s1, s1) / 2) <= c * (1 + 1e-12)
+        # the tangents are the derivatives of s_mean and s1 (central differences)
+        h = rng.normal(size=4) * 1e-10
+        h[:3] -= h[:3].mean()
+        plus, minus = dahl_tensor_increment(s, de + h, G_D, c), dahl_tensor_increment(s, de - h, G_D, c)
+        for k, (alpha, b, q) in ((1, dahl_tensor_increment(s, de, G_D, c).mean_tangent),
+                                 (0, dahl_tensor_increment(s, de, G_D, c).end_tangent)):
+            fd = 0.5 * (plus[k] - minus[k])
+            assert np.linalg.norm(fd - (alpha * h + b * (q @ h))) < 1e-7 * np.linalg.norm(fd)
+        # the mean is the exact mean of the path: the midpoint rule on 64 sub-steps agrees
+        sub, acc = s, np.zeros(4)
+        for _ in range(64):
+            nxt = dahl_tensor_increment(sub, de / 64, G_D, c).s1
+            acc += 0.5 * (sub + nxt) / 64
+            sub = nxt
+        assert np.allclose(sub, s1, rtol=0, atol=1e-10 * c)
+        assert np.allclose(acc, s_mean, rtol=0, atol=1e-4 * c)
+        s = s1
+
+
+def test_granular_core_balance_closes_to_the_newton_tolerance():
+    model = _thick(n=10, plane="strain")
+    law = DahlLaw(G_E=6e4, G_D=1.4e5, mu_D=0.15, P=3e3)
+    K = 6e5
+    core = Plane2DCore(model, law, bulk_modulus=K)
+    t, w, f, nm = _free_decay(model, core, 50, 3, 0.005, amplitude=2e-3)
+    E = nm.energy()
+    assert E.dissipated > 0.05 * E.work_in             # the Dahl core damps at this amplitude
+    # the exact mean stress closes the balance up to the Newton residual left (rtol 1e-7): 2.0e-8
+    assert E.balance_error < 1e-7
+    assert np.all(np.sqrt(contract(nm.state.s_D, nm.state.s_D) / 2) <= law.threshold * (1 + 1e-12))
+
+
+@pytest.mark.slow
+def test_thin_elastic_core_agrees_with_beam1d_in_time():
+    # faces nu = 0: plane strain and plane stress faces bend alike, and like Euler-Bernoulli faces
+    base = example_scene(analysis={"type": "transient", "duration": 4 / 42.0, "steps_per_period": 50,
+                                   "progress": False, "checkpoint_every": 0,
+                                   "excitation": {"kind": "initial-deflection", "amplitude": 1e-4}})
+    base["layers"]["core"]["thickness"] = 0.5e-3
+    base["materials"]["foam"] = {"model": "elastic", "E": 2.6e6, "nu": 0.3, "density": 1000}
+    out = {}
+    for kind, model in (("beam1d", {"kind": "beam1d", "elements": 40}),
+                        ("plane2d", {"kind": "plane2d", "elements": 40, "layer_elements": [1, 2, 1]})):
+        sc = copy.deepcopy(base)
+        sc["model"] = model
+        out[kind] = beamdamp.run(sc)
+    d1, d2 = out["beam1d"]["decay"], out["plane2d"]["decay"]
+    assert d2[0]["frequency_hz"] == pytest.approx(d1[0]["frequency_hz"], rel=2e-3)
+    assert out["plane2d"]["energy"]["balance_error"] < 1e-6
+
+
+def test_scene_route_writes_the_csv_summary_and_2d_frames(tmp_path):
+    import meshio
+
+    sc = example_scene(model={"kind": "plane2d", "elements": 10, "layer_elements": [1, 2, 1]},
+                       analysis={"type": "transient", "duration": 2 / 42.0, "steps_per_period": 20, "progress": False,
+                                 "vtk_frames": 3, "excitation": {"kind": "initial-deflection", "amplitude": 1e-4}})
+    sc["materials"]["foam"] = {"model": "elastic", "E": 0.58e6, "nu": 0.45, "density": 1000}
+    sc["output"] = {"vtk": True, "plots": False}
+    s = beamdamp.run(sc, tmp_path)
+    assert s["model"]["kind"] == "plane2d"
+    assert {"transient.csv", "transient.pvd"} <= set(s["files"])
+    frames = sorted((tmp_path / "transient").glob("frame_*.vtu"))
+    assert len(frames) == 3
+    mesh = meshio.read(frames[-1])
+    assert mesh.cells[0].type == "quad9" and "displacement" in mesh.point_data
+    assert {"stress_xz", "mean_stress", "dissipation_density"} <= set(mesh.cell_data)
+    rows = (tmp_path / "transient.csv").read_text().splitlines()
+    assert len(rows) == s["steps"] + 2                   # header, t = 0 and one row per step
+
+
+def test_refusals_name_the_key():
+    ve = example_scene(analysis={"type": "transient", "duration": 0.01,
+                                 "excitation": {"kind": "initial-deflection", "amplitude": 1e-4}},
+                       model={"kind": "plane2d", "elements": 10, "layer_elements": [1, 2, 1]})
+    with pytest.raises(ValueError, match="materials.foam.model = 'viscoelastic'.*no point kernel"):
+        beamdamp.run(ve)
+    with open(DECAY, "rb") as handle:
+        gran = tomllib.load(handle)
+    gran["output"] = {"vtk": False, "plots": False}
+    gran["model"] = {"kind": "plane2d", "elements": 10, "layer_elements": [1, 2, 1]}
+    with pytest.raises(ValueError, match=r'model\.plane = "stress"'):
+        beamdamp.run(gran)
+    gran["model"]["pressure_coupling"] = True
+    with pytest.raises(ValueError, match="model.pressure_coupling"):
+        beamdamp.run(gran)

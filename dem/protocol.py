@@ -75,6 +75,14 @@ SETTLE_DZ = 0.02
 #: few hundred steps, too short to see the network's creep (40 grains: Z without rattlers still
 #: rising 2.6 -> 2.8 over 6000 steps at the target P, an exit there left a loose packing).
 SETTLE_MIN_UPDATES = 200
+#: The relaxation at fixed walls also ends when the packing is still (:func:`settled` with no target
+#: over the same window, P drifting by at most RELAX_DRIFT) and E_kin(all grains, rattlers too: the
+#: shear switches the damping off and their energy reaches the network) <= 1000 relax_tol E_el:
+#: at N = 8000 (glass, 30 kPa, friction on) P held to 2e-5 over 18 000 steps while E_kin(jammed)
+#: / E_el sat at 1.5e-5 (grains with 2-3 contacts jiggling), against the 1e-6 it waited for.
+#: A steady P is not enough alone: a 40-grain packing whose P still fell by 5 % in 7000 steps, or
+#: drifted 0.3 % in the next cycle, passed a 1e-3 drift test.
+RELAX_DRIFT = 1e-4
 
 #: Under pressure control the loose cloud is first compressed at the constant ``compression_speed``
 #: to this volume fraction, below jamming at any N (the wall layer lowers a small box's phi: 64
@@ -116,6 +124,10 @@ GRAVITY_WARN = 0.01
 #: Particle-steps per second assumed for the cost estimate before any step has been timed
 #: (serial engine on one core of the development machine, dense packing; see docs/dem-protocol.md).
 ASSUMED_PARTICLE_STEPS_PER_S = 2.0e6
+#: CPU seconds per step on top of that, whatever N: the protocol's Python work between engine calls
+#: (the servo's update and rattler peel every 20 steps, samples, the shear servo). Measured: glass at
+#: 30 kPa, N = 1000, 0.71 ms per step over 518 769 steps (0.5 ms from the rate above).
+ASSUMED_STEP_OVERHEAD_S = 2.0e-4
 
 
 @dataclass
@@ -299,7 +311,8 @@ def estimate_cost(inputs: ShearInputs, r_min: float, r_mean: float, n: int, box_
     control the noise cycle) times 2 pi / (omega dt) steps, omega from I and P (estimated from phi
     through the paper's P(phi) when not known yet), the period at least :func:`min_period_transits`
     shear-wave transits (:func:`shear_wave_transit` at ESTIMATE_PHI and ESTIMATE_Z).
-    ``box_side``: the side (m) of the box the run starts from.
+    ``box_side``: the side (m) of the box the run starts from. Time: total steps times
+    (n / particle_steps_per_s + ASSUMED_STEP_OVERHEAD_S).
     """
     dt = time_step(r_min, inputs.E, inputs.nu, inputs.rho, inputs.dt_factor)
     compress = settle = 0
@@ -339,7 +352,7 @@ def estimate_cost(inputs: ShearInputs, r_min: float, r_mean: float, n: int, box_
         "steps_per_cycle": per_cycle,
         "total_steps": total,
         "P_assumed": P_used,
-        "wall_s": total * n / particle_steps_per_s,
+        "wall_s": total * (n / particle_steps_per_s + ASSUMED_STEP_OVERHEAD_S),
         "particle_steps_per_s_assumed": particle_steps_per_s,
     }
 
@@ -765,6 +778,10 @@ class _Driver:
         start = d.setdefault("relaxation_start_step", int(sim.step))
         pressure_mode = inp.pressure is not None
         converged = False
+        if pressure_mode:
+            t_w = _servo_scales(inp, d["volume_spheres"] / side**3, inp.pressure, side)[1]
+            records = _settle_records(t_w, inp.relax_check_every * sim.dt,
+                                      SETTLE_MIN_UPDATES * SERVO_EVERY // inp.relax_check_every)
         while sim.step - start < inp.max_relax_steps:
             self.advance(inp.relax_check_every)
             m = sim.measure()
@@ -774,12 +791,29 @@ class _Driver:
             e_kin, e_el = _jammed_energies(sim) if pressure_mode else _energies(m)[:2]
             if e_el > 0.0 and e_kin <= inp.relax_tol * e_el:
                 converged = True
+                d["relaxation_exit"] = "E_kin"
                 break
+            if pressure_mode:  # the window travels in checkpoints, so a resumed relaxation repeats
+                window = d.setdefault("relax_window", [])
+                window.append([_wall_stress_state(m, np.full(3, side), 0.0)[1], float(m["Z_no_rattlers"])])
+                del window[:-records]
+                # the kinetic energy of all grains, rattlers too: it reaches the network once the
+                # shear switches the damping off
+                if _energies(m)[0] <= 1000.0 * inp.relax_tol * e_el and settled(window, RELAX_DRIFT, None, records):
+                    converged = True
+                    d["relaxation_exit"] = "still"
+                    break
             self.checkpoint("relax")
+        d.pop("relax_window", None)
         d["relaxation_steps"] = int(sim.step - start)
         d["relaxation_converged"] = converged
         d["relaxation_criterion"] = (f"E_kin{'(jammed grains)' if pressure_mode else ''} <= {inp.relax_tol:g} E_el, "
                                      f"checked every {inp.relax_check_every} steps, at most {inp.max_relax_steps} steps")
+        if pressure_mode:
+            d["relaxation_criterion"] += (
+                f"; or still: E_kin(all grains) <= {1000 * inp.relax_tol:g} E_el and over {records} checks the two "
+                f"half-windows' mean P within {RELAX_DRIFT:g} of the window's mean and their mean Z without rattlers "
+                f"within {SETTLE_DZ:g}")
         m = sim.measure()
         _, P = _wall_stress_state(m, np.full(3, side), 0.0)
         if not P > 0.0 and pressure_mode and d["servo_rounds"] < MAX_SERVO_ROUNDS:
@@ -1083,11 +1117,12 @@ def _jammed_energies(sim) -> tuple[float, float]:
     return e_kin, float(m["elastic_normal"] + m["elastic_tangential"])
 
 
-def settled(window, tol: float, target: float, records: int) -> bool:
-    """Whether the servo's pressure has settled at ``target`` (Pa) over ``window``, a list of
-    (P, Z_no_rattlers) records oldest first (:data:`SETTLE_TRANSITS`): at least ``records`` records,
-    |mean P - target| <= tol target, the mean P of the window's two halves within tol target of
-    each other (no drift) and their mean Z within SETTLE_DZ (the network no longer rearranges).
+def settled(window, tol: float, target: float | None, records: int) -> bool:
+    """Whether a pressure has settled over ``window``, a list of (P, Z_no_rattlers) records oldest
+    first (:data:`SETTLE_TRANSITS`): at least ``records`` records, the mean P of the window's two
+    halves within tol P_ref of each other (no drift) and their mean Z within SETTLE_DZ (the network
+    no longer rearranges); with a ``target`` (Pa, the servo's) also |mean P - target| <= tol target
+    and P_ref = target, else P_ref = the window's mean P (a relaxation at fixed walls).
 
     >>> settled([[30e3, 5.0], [30.1e3, 5.02], [29.9e3, 5.0], [30e3, 5.01]], 0.01, 30e3, 4)
     True
@@ -1098,8 +1133,11 @@ def settled(window, tol: float, target: float, records: int) -> bool:
         return False
     w = np.asarray(window, dtype=float)
     first, second = w[:len(w) // 2], w[len(w) - len(w) // 2:]
-    return bool(abs(w[:, 0].mean() - target) <= tol * target
-                and abs(second[:, 0].mean() - first[:, 0].mean()) <= tol * target
+    mean = float(w[:, 0].mean())
+    ref = target if target is not None else mean
+    if not ref > 0.0 or (target is not None and abs(mean - target) > tol * target):
+        return False
+    return bool(abs(second[:, 0].mean() - first[:, 0].mean()) <= tol * ref
                 and abs(second[:, 1].mean() - first[:, 1].mean()) <= SETTLE_DZ)
 
 
@@ -1213,7 +1251,8 @@ def run_shear(inputs: ShearInputs, folder, force: bool = False, progress: bool =
     log(f"estimate: {estimate['total_steps']:.3g} steps ({estimate['compression_steps']} compression, "
         + (f"{estimate['servo_settle_steps_guess']} servo settling, " if estimate["servo_settle_steps_guess"] else "") +
         f"{estimate['steps_per_cycle']} per cycle at P ~ {estimate['P_assumed'] / 1e6:.3g} MPa), "
-        f"~{estimate['wall_s'] / 60:.1f} min at {estimate['particle_steps_per_s_assumed']:.2g} particle-steps/s")
+        f"~{estimate['wall_s'] / 60:.1f} min at {estimate['particle_steps_per_s_assumed']:.2g} particle-steps/s "
+        f"and {ASSUMED_STEP_OVERHEAD_S * 1e3:.2g} ms per step (one core)")
     check_cost(estimate, inputs)
     if inputs.packing is None:
         x, r, lo, hi = generate_cloud(inputs.n, inputs.radius, inputs.polydispersity, inputs.phi_initial, inputs.seed)
@@ -1296,7 +1335,7 @@ _PREPARED_KEYS = ("r_min", "r_mean", "n_particles", "volume_spheres", "box_lo", 
                   "servo_strain_rate", "compression_steps", "relaxation_steps", "relaxation_converged",
                   "relaxation_criterion", "P_relaxed", "P_prepared", "n_rattlers", "Z_relaxed", "Z_no_rattlers_relaxed",
                   "relaxed_E_kin_over_E_el", "relaxed_jammed_E_kin_over_E_el", "gravity_stress_ratio", "dt",
-                  "servo_exit",
+                  "servo_exit", "relaxation_exit",
                   "dt_rayleigh", "time_step_rule", "dt_reductions")
 
 

@@ -205,3 +205,66 @@ def test_refusals_name_the_key():
     gran["model"]["pressure_coupling"] = True
     with pytest.raises(ValueError, match="model.pressure_coupling"):
         beamdamp.run(gran)
+
+
+@pytest.mark.slow
+def test_thin_granular_core_decay_agrees_with_beam1d():
+    # the example cantilever (h_c/L = 0.033) with faces nu = 0, plane strain, 30 elements, 100 steps per
+    # period (benchmarks/bench_plane2d_transient.py's settings): free decay from 1 mm at the tip; the equivalent-linear 2D and 1D models agree within 0.25-1.8 % in eta there, the 1D
+    # equivalent-linear model is 0.4-12 % from its transient (docs/granular-core.md): the two
+    # transients must agree within the first, measured -1.1 % .. 0 % (bench_plane2d_transient.py)
+    with open(DECAY, "rb") as handle:
+        base = tomllib.load(handle)
+    base["output"] = {"vtk": False, "plots": False}
+    base["materials"]["aluminium"]["nu"] = 0.0
+    base["analysis"].update(duration=6.5 / 78.0, steps_per_period=100, progress=False, checkpoint_every=0)
+    base["analysis"]["excitation"]["amplitude"] = 1e-3
+    out = {}
+    for kind, model in (("beam1d", {"kind": "beam1d", "elements": 30}),
+                        ("plane2d", {"kind": "plane2d", "plane": "strain", "elements": 30, "layer_elements": [1, 2, 1]})):
+        sc = copy.deepcopy(base)
+        sc["model"] = model
+        out[kind] = beamdamp.run(sc)
+    d1, d2 = out["beam1d"]["decay"], out["plane2d"]["decay"]
+    assert len(d1) == len(d2) >= 2
+    for a, b in zip(d1, d2):
+        assert b["amplitude"] == pytest.approx(a["amplitude"], rel=0.01)
+        assert b["frequency_hz"] == pytest.approx(a["frequency_hz"], rel=5e-3)
+        assert b["loss_factor"] == pytest.approx(a["loss_factor"], rel=0.03)
+    assert out["plane2d"]["energy"]["balance_error"] < 1e-7
+
+
+def test_elastic_forced_response_is_the_frf():
+    # F sin(Omega t) at mid-span, Omega = half the first mode, started with a half-cosine ramp over 8
+    # periods; the first harmonic of w(L/2) over the last 6 periods against the direct harmonic solve
+    # (K - Omega^2 M) U = F of the same model. The free vibration left is at ~2 Omega: orthogonal to
+    # the first harmonic over whole periods. The scheme's frequency warping at 200 steps per forcing
+    # period moves the response by ~1e-3 here.
+    model = _thick()
+    f1 = float(solve_modes(model, 1).frequency_hz[0])
+    f = 0.5 * f1
+    W = 2 * math.pi * f
+    load = model.point_force(0.1)
+    T_ramp = 8 / f
+
+    def force(t):
+        ramp = 0.5 * (1.0 - math.cos(math.pi * t / T_ramp)) if t < T_ramp else 1.0
+        return load * (ramp * math.sin(W * t))
+
+    core = Plane2DCore(model)
+    zero = np.zeros(model.n)
+    nm = Newmark(core.structure(), zero, zero, state0=core.initial_state(), force=force, scheme=energy_consistent(0.0))
+    P = model.deflection_operator([0.1])
+    N, periods = 200, 14
+    dt = 1.0 / (N * f)
+    t, w = [], []
+    for _ in range(N * periods):
+        nm.step(dt)
+        t.append(nm.t)
+        w.append(float((P @ nm.u)[0]))
+    t, w = np.array(t[-6 * N:]), np.array(w[-6 * N:])
+    a = 2.0 * np.mean(w * np.exp(-1j * W * t))              # w ~ Im(a e^{i W t}) -> |a| the amplitude
+    U = model.harmonic_solver(model.stiffness(), model.M)(W ** 2)(load)
+    H = float((P @ U)[0])
+    assert abs(a) == pytest.approx(abs(H), rel=3e-3)
+    assert nm.energy().balance_error < 1e-6

@@ -154,25 +154,19 @@ def profile(packing: Path, n_steps: int):
     out["sphere-sphere forces"] = (time.thread_time() - t0) / n_steps
     t0 = time.thread_time()
     for _ in range(n_steps):
-        K.wall_forces(grains, walls, params, 0.0)
+        K.wall_forces_serial(grains, walls, params, 0.0)
     out["wall forces"] = (time.thread_time() - t0) / n_steps
     n_build = max(3, n_steps // 50)
     t0 = time.thread_time()
     for _ in range(n_build):
         K.build_neighbour_list(sim.x, sim.r, sim.skin, sim.start, sim.js, sim.xi)
     out["neighbour-list build (one)"] = (time.thread_time() - t0) / n_build
-    inv_m, inv_I = 1.0 / sim.m, 1.0 / sim.I
     t0 = time.thread_time()
     for _ in range(n_steps):
-        K._half_kick(sim.v.copy(), sim.w.copy(), sim.f, sim.tq, sim.fd, sim.tqd, inv_m, inv_I, 0.0, False)
-    copy_cost = time.thread_time() - t0
-    t0 = time.thread_time()
-    v, w = sim.v.copy(), sim.w.copy()
-    for _ in range(n_steps):
-        K._half_kick(v, w, sim.f, sim.tq, sim.fd, sim.tqd, inv_m, inv_I, 0.0, False)
-        K._half_kick(v, w, sim.f, sim.tq, sim.fd, sim.tqd, inv_m, inv_I, 0.0, False)
+        # h = 0: the arithmetic of two half kicks without moving the packing
+        K.kick_serial(grains, 0.0, False)
+        K.kick_serial(grains, 0.0, False)
     out["integration (2 half kicks)"] = (time.thread_time() - t0) / n_steps
-    del copy_cost
     step, cpu, _, _ = time_engine(packing, "static", False, 1, n_steps)
     out["whole step (static)"] = step
     out["whole step (static), thread CPU time"] = cpu

@@ -11,6 +11,14 @@ machine disturbs all three alike. Per round: wall time, CPU time (serial: this t
 the whole process, i.e. all its threads, spin-waiting included) and the load average. Ratios are
 per round, then min/median. A shared machine cannot show the 2-thread wall-clock gain of an idle
 one; the 1-thread parallel/serial ratio (the price of the race-free arrangement) is load-robust.
+
+Then a per-phase profile of each variant (`--profile-steps` steps, 0: none): the phases of
+dem.kernels.run_steps_* timed inside one compiled loop that calls the same kernels in the same order,
+with the wall clock and this thread's CPU clock (clock_gettime, about 1 us a reading) around each
+phase. On one thread the CPU column is the phase's cost; the phases that stay serial in the parallel
+variant (the neighbour-list build, the wall planes) bound its speed-up (Amdahl), printed as
+1 / (s + (1 - s) / T) from their share s of the one-thread parallel step. On T threads only the wall
+column means anything (the other threads' CPU is not this thread's), and only on an idle machine.
 """
 
 from __future__ import annotations
@@ -23,6 +31,8 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+
+import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent))
 import bench_dem  # noqa: E402
@@ -79,12 +89,147 @@ def interleaved(packing: Path, steps: int, rounds: int, threads: int, warmup: in
     return out
 
 
+PHASES = ("kick + drift", "neighbour list", "wall planes", "zero forces", "sphere-sphere", "walls",
+          "gravity + damping", "kick", "bookkeeping")
+SERIAL_PHASES = ("neighbour list", "wall planes", "bookkeeping")  # serial in the parallel variant too
+
+
+def _profiler(parallel: bool):
+    """A compiled copy of dem.kernels._run_steps (the default conventions) with clock readings
+    between its phases: (n_steps, dt, g, pairs, walls, par, acc, counters, out (2, len(PHASES)))
+    adds each phase's wall and thread-CPU seconds to out[0], out[1]; returns the pairs."""
+    import ctypes
+
+    from numba import njit
+
+    from dem import kernels as K
+
+    clock_gettime = ctypes.CDLL(None).clock_gettime
+    clock_gettime.argtypes = [ctypes.c_int, ctypes.c_void_p]
+    clock_gettime.restype = ctypes.c_int
+    MONOTONIC, THREAD_CPU = 1, 3
+    kick_drift = K.kick_drift_parallel if parallel else K.kick_drift_serial
+    zero = K.zero_forces_parallel if parallel else K.zero_forces_serial
+    kick = K.kick_parallel if parallel else K.kick_serial
+    load = K.gravity_and_damping_parallel if parallel else K.gravity_and_damping_serial
+
+    @njit
+    def now(buf):
+        clock_gettime(MONOTONIC, buf.ctypes.data)
+        t = buf[0] + 1e-9 * buf[1]
+        clock_gettime(THREAD_CPU, buf.ctypes.data)
+        return t, buf[0] + 1e-9 * buf[1]
+
+    @njit
+    def tick(buf, out, k, t):
+        w, c = now(buf)
+        out[0, k] += w - t[0]
+        out[1, k] += c - t[1]
+        return w, c
+
+    @njit
+    def pair_forces(g, pairs, par, dt):
+        if parallel:
+            return K.pair_forces_parallel(g.x, g.v, g.w, g.r, pairs.start, pairs.js, pairs.xi, g.f, g.tq,
+                                          par.Estar, par.Gstar, par.slip, dt, pairs.fb, pairs.tb)
+        return K.pair_forces_serial(g.x, g.v, g.w, g.r, pairs.start, pairs.js, pairs.xi, g.f, g.tq, par.Estar,
+                                    par.Gstar, par.slip, dt)
+
+    @njit
+    def walls_forces(g, walls, par, dt, nchunks):
+        if parallel:
+            return K.wall_forces_parallel(g, walls, par, dt, nchunks)
+        return K.wall_forces_serial(g, walls, par, dt)
+
+    @njit
+    def steps(n_steps, dt, g, pairs, walls, par, acc, counters, out):
+        buf = np.zeros(2, dtype=np.int64)
+        h = 0.5 * dt
+        half_skin2 = 0.25 * par.skin * par.skin
+        damped = par.alpha > 0.0
+        t = now(buf)
+        for _ in range(n_steps):
+            work, dmax2 = kick_drift(g, h, dt, damped)
+            t = tick(buf, out, 0, t)
+            acc[2] -= work
+            acc[0] = (counters[0] + 1) * dt
+            if dmax2 > half_skin2:
+                pairs = K.rebuild_pairs(g, pairs, par)
+                counters[1] += 1
+            t = tick(buf, out, 1, t)
+            K.wall_geometry(acc[0], walls)
+            t = tick(buf, out, 2, t)
+            zero(g)
+            t = tick(buf, out, 3, t)
+            diss = pair_forces(g, pairs, par, dt)
+            t = tick(buf, out, 4, t)
+            dw, power, _ = walls_forces(g, walls, par, dt, pairs.fb.shape[0] + 1)
+            t = tick(buf, out, 5, t)
+            load(g, par.alpha, par.gravity)
+            t = tick(buf, out, 6, t)
+            acc[1] += diss + dw
+            acc[3] += h * (acc[4] + power)
+            acc[4] = power
+            t = tick(buf, out, 8, t)
+            acc[2] -= kick(g, h, damped)
+            counters[0] += 1
+            t = tick(buf, out, 7, t)
+        return pairs
+
+    return steps
+
+
+def phase_profile(packing: Path, steps: int, threads: int) -> dict:
+    """Per-phase wall and thread-CPU time per step (s) of the serial variant and of the parallel one
+    on 1 and `threads` threads, after a warm-up; the Amdahl bound from the one-thread parallel run."""
+    import numba
+
+    import dem
+
+    out = {}
+    for name, par, nt in (("serial", False, 1), ("parallel_1", True, 1), (f"parallel_{threads}", True, threads)):
+        numba.set_num_threads(nt)
+        sim = dem.Simulation.load_checkpoint(packing, parallel=par)
+        compare_liggghts.start_shear(sim, compare_liggghts.shear_omega(sim))
+        sim.run(20)
+        assert not sim.yade and sim.local_damping == 0.0
+        run = _profiler(par)
+        for n_steps in (5, steps):  # the first call compiles
+            times = np.zeros((2, len(PHASES)))
+            g, pairs, walls, params = sim.records()
+            pairs = run(n_steps, sim.dt, g, pairs, walls, params, sim.acc, sim.counters, times)
+            sim.start, sim.js, sim.xi = pairs.start, pairs.js, pairs.xi
+        out[name] = {ph: dict(wall=times[0, k] / steps, cpu=times[1, k] / steps) for k, ph in enumerate(PHASES)}
+    one = out["parallel_1"]
+    s = sum(one[ph]["cpu"] for ph in SERIAL_PHASES) / sum(v["cpu"] for v in one.values())
+    out["serial_share"] = s
+    out["amdahl_speedup_bound"] = 1.0 / (s + (1.0 - s) / threads)
+    return out
+
+
+def print_profile(prof: dict, threads: int) -> None:
+    names = [k for k in prof if isinstance(prof[k], dict)]
+    print("  per-phase time per step (us); CPU: this thread's; the parallel-1/serial CPU ratio per phase")
+    print("  " + f"{'phase':20s}" + "".join(f"{n + ' CPU':>16s}{n + ' wall':>16s}" for n in names) + f"{'par1/ser':>10s}")
+    for ph in PHASES + ("total",):
+        row = {n: ((sum(v["cpu"] for v in prof[n].values()), sum(v["wall"] for v in prof[n].values()))
+                   if ph == "total" else (prof[n][ph]["cpu"], prof[n][ph]["wall"])) for n in names}
+        ratio = row["parallel_1"][0] / row["serial"][0] if row["serial"][0] > 0 else float("nan")
+        mark = " (serial)" if ph in SERIAL_PHASES else ""
+        print("  " + f"{ph + mark:20s}" + "".join(f"{1e6 * c:16.1f}{1e6 * w:16.1f}" for c, w in row.values())
+              + f"{ratio:10.3f}", flush=True)
+    print(f"  serial share of the one-thread parallel step {100 * prof['serial_share']:.1f} %: "
+          f"Amdahl bound on {threads} threads {prof['amdahl_speedup_bound']:.2f}x", flush=True)
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--n", type=int, nargs="+", default=[8000], help="particle counts (cubes)")
     parser.add_argument("--steps", type=int, default=300, help="steps per round and variant (default 300)")
     parser.add_argument("--rounds", type=int, default=5, help="interleaved rounds (default 5)")
     parser.add_argument("--threads", type=int, default=2, help="threads of the second parallel case")
+    parser.add_argument("--profile-steps", type=int, default=200,
+                        help="steps of the per-phase profile per variant (default 200; 0: none)")
     parser.add_argument("--phi", type=float, default=0.66)
     parser.add_argument("--cache", type=Path, default=Path(tempfile.gettempdir()) / "beamdamp-bench-dem")
     parser.add_argument("--json", type=Path, help="write the figures here (refuses to overwrite)")
@@ -105,6 +250,9 @@ def main(argv=None):
         print(f"N = {n}: {args.rounds} rounds of {args.steps} shear steps per variant", flush=True)
         res = interleaved(packing, args.steps, args.rounds, args.threads)
         print("  " + json.dumps({k: round(v, 3) for k, v in res["summary"].items()}), flush=True)
+        if args.profile_steps > 0:
+            res["profile"] = phase_profile(packing, args.profile_steps, args.threads)
+            print_profile(res["profile"], args.threads)
         report["cases"].append(res)
     report["uptime_after"] = os.getloadavg()
     if args.json is not None:

@@ -254,7 +254,7 @@ def chunk_rows(start, nchunks):
 
 @njit(cache=True, inline="always")
 def _zero_from(a, lo):
-    """a[lo:] = 0 for a 2-D array (a loop, as :func:`_fill`)."""
+    """a[lo:] = 0 for a 2-D array (a loop, as :func:`_copy`)."""
     for i in range(lo, a.shape[0]):
         for k in range(a.shape[1]):
             a[i, k] = 0.0
@@ -704,19 +704,41 @@ def _wall_totals(sums, wall_force, wall_moment):
 
 
 @njit(cache=True, fastmath=_FAST)
-def wall_forces(g, walls, par, dt_inc):
+def _wall_rows(lo, hi, g, walls, sums, dt_inc, yade):
+    """Wall contacts of spheres lo..hi-1 (:func:`_wall_sphere`, or :func:`_wall_sphere_yade` if
+    yade) with their per-wall sums into sums (nw, 8 or 9)."""
+    if yade:
+        for i in range(lo, hi):
+            _wall_sphere_yade(i, g, walls, sums, dt_inc)
+    else:
+        for i in range(lo, hi):
+            _wall_sphere(i, g, walls, sums, dt_inc)
+
+
+@njit(cache=True, fastmath=_FAST)
+def wall_forces_serial(g, walls, par, dt_inc):
     """Add sphere–wall forces to g.f, g.tq; set walls.force/walls.moment (nw, 3) to the force exerted
     by the grains on each wall and its moment about the wall's current pivot. Returns (dissipation
     (J), power delivered by the walls to the grains (W), D_nc of Yade's conventions (J, else 0))."""
-    if par.yade:
-        sums = np.zeros((walls.cur.shape[0], 9))
-        for i in range(g.x.shape[0]):
-            _wall_sphere_yade(i, g, walls, sums, dt_inc)
-    else:
-        sums = np.zeros((walls.cur.shape[0], 8))
-        for i in range(g.x.shape[0]):
-            _wall_sphere(i, g, walls, sums, dt_inc)
+    sums = np.zeros((walls.cur.shape[0], 9 if par.yade else 8))
+    _wall_rows(0, g.x.shape[0], g, walls, sums, dt_inc, par.yade)
     return _wall_totals(sums, walls.force, walls.moment)
+
+
+@njit(cache=True, fastmath=_FAST, parallel=True)
+def wall_forces_parallel(g, walls, par, dt_inc, nchunks):
+    """:func:`wall_forces_serial` with threads: the spheres are cut into nchunks equal row ranges,
+    one per thread, each with its own per-wall sums, added in chunk order (each sphere's contacts
+    belong to one chunk). Deterministic for a given nchunks; 1 is the serial kernel, bit for bit."""
+    n = g.x.shape[0]
+    sums = np.zeros((nchunks, walls.cur.shape[0], 9 if par.yade else 8))
+    for c in prange(nchunks):
+        _wall_rows(c * n // nchunks, (c + 1) * n // nchunks, g, walls, sums[c], dt_inc, par.yade)
+    for c in range(1, nchunks):
+        for k in range(sums.shape[1]):
+            for q in range(sums.shape[2]):
+                sums[0, k, q] += sums[c, k, q]
+    return _wall_totals(sums[0], walls.force, walls.moment)
 
 
 # --------------------------------------------------------------------------------------------
@@ -832,93 +854,189 @@ def build_neighbour_list(x, r, skin, old_start, old_js, old_xi):
 # copies as loops: a slice assignment compiles its shape-mismatch error message (string
 # formatting), a large part of the first-run compilation
 @njit(cache=True, inline="always")
-def _fill(a, value):
-    for i in range(a.shape[0]):
-        for k in range(a.shape[1]):
-            a[i, k] = value
-
-
-@njit(cache=True, inline="always")
 def _copy(src, dst):
     for i in range(src.shape[0]):
         for k in range(src.shape[1]):
             dst[i, k] = src[i, k]
 
 
+# The per-sphere helpers below take arrays, not records, and those that run inside a prange body are
+# ordinary calls (LLVM inlines them): a record's field written in an IR-inlined prange body was not
+# written back (numba 0.68), and an IR-inlined accumulator there breaks numba's reduction analysis
+# ("unexpected cycle in lookup").
+@njit(cache=True, inline="always")
+def _zero_forces_of(i, f, tq):
+    """f[i] = tq[i] = 0: sphere i's contact force and torque before they are summed."""
+    for a in range(3):
+        f[i, a] = 0.0
+        tq[i, a] = 0.0
+
+
 @njit(cache=True)
-def compute_forces(g, pairs, walls, par, dt_inc):
-    """Total contact force/torque (g.f, g.tq), local damping force (g.fd, g.tqd) and gravity at the
-    current positions, with the history advanced over dt_inc (0: re-evaluation only). Returns
-    (friction dissipation (J), wall power (W), energy taken out by Yade's non-potential incremental
-    spring (J), 0 with the default conventions)."""
-    _fill(g.f, 0.0)
-    _fill(g.tq, 0.0)
+def zero_forces_serial(g):
+    """g.f = g.tq = 0."""
+    f, tq = g.f, g.tq
+    for i in range(f.shape[0]):
+        _zero_forces_of(i, f, tq)
+
+
+@njit(cache=True, parallel=True)
+def zero_forces_parallel(g):
+    """:func:`zero_forces_serial` with threads."""
+    f, tq = g.f, g.tq
+    for i in prange(f.shape[0]):
+        _zero_forces_of(i, f, tq)
+
+
+@njit(cache=True, inline="always")
+def _load_of(i, v, w, m, f, tq, fd, tqd, alpha, gravity, gravitating):
+    """Gravity m_i g added to f[i] (if gravitating); Cundall's local damping of sphere i,
+    fd = -alpha |f| sign(v) and tqd = -alpha |tq| sign(w) per component (if alpha > 0)."""
+    if gravitating:
+        for a in range(3):
+            f[i, a] += m[i] * gravity[a]
+    if alpha > 0.0:
+        for a in range(3):
+            fd[i, a] = -alpha * abs(f[i, a]) * np.sign(v[i, a])
+            tqd[i, a] = -alpha * abs(tq[i, a]) * np.sign(w[i, a])
+
+
+@njit(cache=True)
+def gravity_and_damping_serial(g, alpha, gravity):
+    """Add gravity m g to g.f; set the Cundall local damping g.fd, g.tqd from the contact forces."""
+    v, w, m, f, tq, fd, tqd = g.v, g.w, g.m, g.f, g.tq, g.fd, g.tqd
+    gravitating = gravity[0] != 0.0 or gravity[1] != 0.0 or gravity[2] != 0.0
+    for i in range(f.shape[0]):
+        _load_of(i, v, w, m, f, tq, fd, tqd, alpha, gravity, gravitating)
+
+
+@njit(cache=True, parallel=True)
+def gravity_and_damping_parallel(g, alpha, gravity):
+    """:func:`gravity_and_damping_serial` with threads."""
+    v, w, m, f, tq, fd, tqd = g.v, g.w, g.m, g.f, g.tq, g.fd, g.tqd
+    gravitating = gravity[0] != 0.0 or gravity[1] != 0.0 or gravity[2] != 0.0
+    for i in prange(f.shape[0]):
+        _load_of(i, v, w, m, f, tq, fd, tqd, alpha, gravity, gravitating)
+
+
+@njit(cache=True, inline="always")
+def _compute_forces(g, pairs, walls, par, dt_inc, parallel):
+    """:func:`compute_forces_serial` (parallel = False) or :func:`compute_forces_parallel` (True; a
+    constant, so that each variant compiles only its own kernels)."""
     x, v, w, r, f, tq, start, js, xi = g.x, g.v, g.w, g.r, g.f, g.tq, pairs.start, pairs.js, pairs.xi
     E, G = par.Estar, par.Gstar
-    if par.yade:
-        if par.parallel:
+    dnc = 0.0
+    if parallel:
+        zero_forces_parallel(g)
+        if par.yade:
             diss, dnc = pair_forces_parallel_yade(x, v, w, r, start, js, xi, f, tq, E, G, par.mu, dt_inc,
                                                   pairs.fb, pairs.tb)
         else:
-            diss, dnc = pair_forces_serial_yade(x, v, w, r, start, js, xi, f, tq, E, G, par.mu, dt_inc)
-    else:
-        dnc = 0.0
-        if par.parallel:
             diss = pair_forces_parallel(x, v, w, r, start, js, xi, f, tq, E, G, par.slip, dt_inc, pairs.fb,
                                         pairs.tb)
+        dw, power, dncw = wall_forces_parallel(g, walls, par, dt_inc, pairs.fb.shape[0] + 1)
+        gravity_and_damping_parallel(g, par.alpha, par.gravity)
+    else:
+        zero_forces_serial(g)
+        if par.yade:
+            diss, dnc = pair_forces_serial_yade(x, v, w, r, start, js, xi, f, tq, E, G, par.mu, dt_inc)
         else:
             diss = pair_forces_serial(x, v, w, r, start, js, xi, f, tq, E, G, par.slip, dt_inc)
-    dw, power, dncw = wall_forces(g, walls, par, dt_inc)
-    _gravity_and_damping(g, par.alpha, par.gravity)
+        dw, power, dncw = wall_forces_serial(g, walls, par, dt_inc)
+        gravity_and_damping_serial(g, par.alpha, par.gravity)
     return diss + dw, power, dnc + dncw
 
 
 @njit(cache=True)
-def _gravity_and_damping(g, alpha, gravity):
-    """Add gravity m g to g.f; set the Cundall local damping g.fd, g.tqd from the contact forces."""
-    x, v, w, m, f, tq, fd, tqd = g.x, g.v, g.w, g.m, g.f, g.tq, g.fd, g.tqd
-    if gravity[0] != 0.0 or gravity[1] != 0.0 or gravity[2] != 0.0:
-        for i in range(x.shape[0]):
-            for a in range(3):
-                f[i, a] += m[i] * gravity[a]
-    if alpha > 0.0:
-        # Cundall local damping: -alpha |F| sign(v) per component, on forces and torques
-        for i in range(x.shape[0]):
-            for a in range(3):
-                fd[i, a] = -alpha * abs(f[i, a]) * np.sign(v[i, a])
-                tqd[i, a] = -alpha * abs(tq[i, a]) * np.sign(w[i, a])
+def compute_forces_serial(g, pairs, walls, par, dt_inc):
+    """Total contact force/torque (g.f, g.tq), local damping force (g.fd, g.tqd) and gravity at the
+    current positions, with the history advanced over dt_inc (0: re-evaluation only). Returns
+    (friction dissipation (J), wall power (W), energy taken out by Yade's non-potential incremental
+    spring (J), 0 with the default conventions)."""
+    return _compute_forces(g, pairs, walls, par, dt_inc, False)
 
 
 @njit(cache=True)
-def _half_kick(v, w, f, tq, fd, tqd, inv_m, inv_I, h, damped):
-    """v += h (f + fd)/m, w += h (tq + tqd)/I. Returns the work of the damping forces (J)."""
+def compute_forces_parallel(g, pairs, walls, par, dt_inc):
+    """:func:`compute_forces_serial` with the parallel kernels (T = pairs.fb.shape[0] + 1 chunks)."""
+    return _compute_forces(g, pairs, walls, par, dt_inc, True)
+
+
+def compute_forces(g, pairs, walls, par, dt_inc):
+    """:func:`compute_forces_parallel` if par.parallel else :func:`compute_forces_serial` (the
+    choice made in Python, so that a process compiles only the variant it runs)."""
+    return (compute_forces_parallel if par.parallel else compute_forces_serial)(g, pairs, walls, par, dt_inc)
+
+
+@njit(cache=True)
+def _kick_of(i, g, h, damped):
+    """Half kick of sphere i, v += h (f + fd)/m, w += h (tq + tqd)/I. Returns the work of its
+    damping forces (J)."""
+    v, w, f, tq, fd, tqd, inv_m, inv_I = g.v, g.w, g.f, g.tq, g.fd, g.tqd, g.inv_m, g.inv_I
     work = 0.0
-    for i in range(v.shape[0]):
-        for a in range(3):
-            if damped:
-                vn = v[i, a] + h * (f[i, a] + fd[i, a]) * inv_m[i]
-                wn = w[i, a] + h * (tq[i, a] + tqd[i, a]) * inv_I[i]
-                work += 0.5 * h * (fd[i, a] * (v[i, a] + vn) + tqd[i, a] * (w[i, a] + wn))
-                v[i, a] = vn
-                w[i, a] = wn
-            else:
-                v[i, a] += h * f[i, a] * inv_m[i]
-                w[i, a] += h * tq[i, a] * inv_I[i]
+    for a in range(3):
+        if damped:
+            vn = v[i, a] + h * (f[i, a] + fd[i, a]) * inv_m[i]
+            wn = w[i, a] + h * (tq[i, a] + tqd[i, a]) * inv_I[i]
+            work += 0.5 * h * (fd[i, a] * (v[i, a] + vn) + tqd[i, a] * (w[i, a] + wn))
+            v[i, a] = vn
+            w[i, a] = wn
+        else:
+            v[i, a] += h * f[i, a] * inv_m[i]
+            w[i, a] += h * tq[i, a] * inv_I[i]
     return work
 
 
 @njit(cache=True)
-def _drift(x, v, x_build, dt):
-    """x += dt v. Returns the largest squared displacement since the last list build (m^2)."""
+def _drift_of(i, g, dt):
+    """x[i] += dt v[i]. Returns its squared displacement since the last list build (m^2)."""
+    d2 = 0.0
+    for a in range(3):
+        g.x[i, a] += dt * g.v[i, a]
+        e = g.x[i, a] - g.x_build[i, a]
+        d2 += e * e
+    return d2
+
+
+@njit(cache=True)
+def kick_serial(g, h, damped):
+    """The half kick of every sphere (:func:`_kick_of`). Returns the damping work (J)."""
+    work = 0.0
+    for i in range(g.x.shape[0]):
+        work += _kick_of(i, g, h, damped)
+    return work
+
+
+@njit(cache=True, parallel=True)
+def kick_parallel(g, h, damped):
+    """:func:`kick_serial` with threads."""
+    work = 0.0
+    for i in prange(g.x.shape[0]):
+        work += _kick_of(i, g, h, damped)
+    return work
+
+
+@njit(cache=True)
+def kick_drift_serial(g, h, dt, damped):
+    """The first half kick and the drift, sphere by sphere in one pass. Returns (damping work (J),
+    largest squared displacement since the last list build (m^2))."""
+    work = 0.0
     dmax2 = 0.0
-    for i in range(x.shape[0]):
-        d2 = 0.0
-        for a in range(3):
-            x[i, a] += dt * v[i, a]
-            e = x[i, a] - x_build[i, a]
-            d2 += e * e
-        dmax2 = max(dmax2, d2)
-    return dmax2
+    for i in range(g.x.shape[0]):
+        work += _kick_of(i, g, h, damped)
+        dmax2 = max(dmax2, _drift_of(i, g, dt))
+    return work, dmax2
+
+
+@njit(cache=True, parallel=True)
+def kick_drift_parallel(g, h, dt, damped):
+    """:func:`kick_drift_serial` with threads."""
+    work = 0.0
+    dmax2 = 0.0
+    for i in prange(g.x.shape[0]):
+        work += _kick_of(i, g, h, damped)
+        dmax2 = max(dmax2, _drift_of(i, g, dt))
+    return work, dmax2
 
 
 @njit(cache=True)
@@ -930,8 +1048,44 @@ def rebuild_pairs(g, pairs, par):
     return Pairs(start, js, xi, pairs.fb, pairs.tb)
 
 
+@njit(cache=True, inline="always")
+def _run_steps(n_steps, dt, g, pairs, walls, par, acc, counters, parallel):
+    """:func:`run_steps_serial` (parallel = False) or :func:`run_steps_parallel` (True, a constant)."""
+    h = 0.5 * dt
+    half_skin2 = 0.25 * par.skin * par.skin
+    damped = par.alpha > 0.0
+    for _ in range(n_steps):
+        if parallel:
+            work, dmax2 = kick_drift_parallel(g, h, dt, damped)
+        else:
+            work, dmax2 = kick_drift_serial(g, h, dt, damped)
+        acc[2] -= work
+        acc[0] = (counters[0] + 1) * dt
+        if dmax2 > half_skin2:
+            pairs = rebuild_pairs(g, pairs, par)
+            counters[1] += 1
+        if par.yade:
+            _copy(walls.cur, walls.cur_prev)
+        wall_geometry(acc[0], walls)
+        if parallel:
+            diss, power, dnc = compute_forces_parallel(g, pairs, walls, par, dt)
+        else:
+            diss, power, dnc = compute_forces_serial(g, pairs, walls, par, dt)
+        if par.yade:
+            acc[5] += dnc
+        acc[1] += diss
+        acc[3] += h * (acc[4] + power)
+        acc[4] = power
+        if parallel:
+            acc[2] -= kick_parallel(g, h, damped)
+        else:
+            acc[2] -= kick_serial(g, h, damped)
+        counters[0] += 1
+    return pairs
+
+
 @njit(cache=True)
-def run_steps(n_steps, dt, g, pairs, walls, par, acc, counters):
+def run_steps_serial(n_steps, dt, g, pairs, walls, par, acc, counters):
     """Advance n_steps velocity-Verlet steps (translation + rotation) of the records g
     (:class:`Grains`), pairs (:class:`Pairs`), walls (:class:`WallState`) with the parameters par
     (:class:`Params`).
@@ -942,28 +1096,23 @@ def run_steps(n_steps, dt, g, pairs, walls, par, acc, counters):
     work is exact per half kick, friction dissipation is the spring energy removed by the Coulomb
     return mapping. Returns the (possibly rebuilt) :class:`Pairs`.
     """
-    h = 0.5 * dt
-    half_skin2 = 0.25 * par.skin * par.skin
-    damped = par.alpha > 0.0
-    for _ in range(n_steps):
-        acc[2] -= _half_kick(g.v, g.w, g.f, g.tq, g.fd, g.tqd, g.inv_m, g.inv_I, h, damped)
-        dmax2 = _drift(g.x, g.v, g.x_build, dt)
-        acc[0] = (counters[0] + 1) * dt
-        if dmax2 > half_skin2:
-            pairs = rebuild_pairs(g, pairs, par)
-            counters[1] += 1
-        if par.yade:
-            _copy(walls.cur, walls.cur_prev)
-        wall_geometry(acc[0], walls)
-        diss, power, dnc = compute_forces(g, pairs, walls, par, dt)
-        if par.yade:
-            acc[5] += dnc
-        acc[1] += diss
-        acc[3] += h * (acc[4] + power)
-        acc[4] = power
-        acc[2] -= _half_kick(g.v, g.w, g.f, g.tq, g.fd, g.tqd, g.inv_m, g.inv_I, h, damped)
-        counters[0] += 1
-    return pairs
+    return _run_steps(n_steps, dt, g, pairs, walls, par, acc, counters, False)
+
+
+@njit(cache=True)
+def run_steps_parallel(n_steps, dt, g, pairs, walls, par, acc, counters):
+    """:func:`run_steps_serial` with threads: every per-sphere loop, the pair forces and the wall
+    forces run on T = pairs.fb.shape[0] + 1 row chunks (deterministic for a given T; T = 1 is the
+    serial variant bit for bit); the neighbour-list build stays serial."""
+    return _run_steps(n_steps, dt, g, pairs, walls, par, acc, counters, True)
+
+
+def run_steps(n_steps, dt, g, pairs, walls, par, acc, counters):
+    """:func:`run_steps_parallel` if par.parallel else :func:`run_steps_serial`, chosen in Python so
+    that a process compiles only the variant it runs (example: ``pairs = run_steps(100, sim.dt,
+    *sim.records(), sim.acc, sim.counters)``)."""
+    return (run_steps_parallel if par.parallel else run_steps_serial)(n_steps, dt, g, pairs, walls, par, acc,
+                                                                      counters)
 
 
 # --------------------------------------------------------------------------------------------

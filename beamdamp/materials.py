@@ -52,7 +52,8 @@ def register_law_model(name: str, law: str, doc: str) -> None:
     The class declares its parameters in ``PARAMETERS`` (name -> one line with units and range)
     as dataclass fields (kind and default from the field); it checks their ranges itself, and a
     ValueError it raises becomes one line naming the key path. The model adds ``density``
-    (kg/m^3). Example (``beamdamp.nonlinear.materials``)::
+    (kg/m^3) and the optional bulk modulus ``K`` (Pa) that ``model.kind = "plane2d"`` needs.
+    Example (``beamdamp.nonlinear.materials``)::
 
         register_law_model("iwan", "constitutive.masing:MasingLaw", "granular core, Masing/Iwan law")
     """
@@ -72,7 +73,8 @@ def register_law_model(name: str, law: str, doc: str) -> None:
             default = f.default if f.default is not dataclasses.MISSING else REQUIRED
             # "float | None": an optional number whose None the law itself resolves
             out[key] = Key(str(f.type).removesuffix(" | None"), default, doc=text)
-        return out | {"density": Key("float", check=nonnegative, doc="bulk density phi rho_p, kg/m^3")}
+        return out | {"density": Key("float", check=nonnegative, doc="bulk density phi rho_p, kg/m^3"),
+                      "K": Key("float", None, positive, "bulk modulus of the layer, Pa (model.kind = plane2d)")}
 
     def build(params: dict, path: str, base_dir=None) -> Material:
         cls = law_class()

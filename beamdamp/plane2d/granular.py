@@ -1,4 +1,4 @@
-"""Granular (Dahl-family) cores in the 2D section model: equivalent-linear modes versus amplitude.
+"""Granular (Dahl-family or Masing/Iwan) cores in the 2D section model: equivalent-linear modes versus amplitude.
 
 Continuum generalisation of the reduced law (docs/plane2d.md, "Granular cores"). At each core
 quadrature point the harmonic strain amplitude eps (complex; 3D, with eps_yy = 0 in plane strain
@@ -108,7 +108,7 @@ def energy_density(lam, G, e_xx, e_zz, gamma_xz):
 
 
 class GranularCore2D:
-    """The core of a ``Plane2D`` model with a Dahl-family law and an elastic bulk modulus
+    """The core of a ``Plane2D`` model with an amplitude-dependent law and an elastic bulk modulus
     ``bulk_modulus`` K (Pa): point strains, the law's moduli, the core stiffness assembled from
     per-point values, and the equivalent-linear curves (module docstring for the equations).
 

@@ -8,7 +8,7 @@ the exact strip on the lowest 10 modes of a thick and a thin sandwich, L = 0.2 m
 Layers (SI): faces isotropic elastic, G_f = E/2(1 + nu) from the face material's E and nu (nu =
 E/2G - 1 when it gives E and G); the core elastic or viscoelastic, G* = G(1 + i eta) (the law's
 ``complex_modulus(0)``) with a constant Poisson's ratio ``materials.NAME.nu`` (required here).
-A granular (Dahl-family, amplitude-dependent) core: the law at its small-amplitude modulus G_T
+A granular (amplitude-dependent: Dahl-family or Masing/Iwan) core: the law at its small-amplitude modulus G_T
 with the bulk modulus K (``materials.NAME.K``, Pa; for ``model = "granular"`` the effective-medium
 K_EMT by default) for the modes, nu = (3K - 2G_T)/2(3K + G_T), and with ``analysis.amplitudes``
 the equivalent-linear curves of ``beamdamp.plane2d.granular`` (``pressure_coupling`` = false: p =
@@ -80,11 +80,11 @@ def plane2d_layers(scene) -> list[Layer]:
 
     tables = {which: scene.raw.get("layers", {}).get(which, {}) for which in ("bottom", "core", "top")}
     core_path = _material_path(scene.layers, "core", tables)
-    # the Dahl family (a friction limit mu_D P): the materials that take a bulk modulus K
-    granular = is_nonlinear(scene.core.law) and hasattr(scene.core.law, "mu_D")
+    # amplitude-dependent laws (the Dahl family, Masing/Iwan): the materials that take a bulk modulus K
+    granular = is_nonlinear(scene.core.law)
     if scene.core.model not in LINEAR_CORES and not granular:
-        raise ValueError(f"{core_path}: plane2d supports elastic, viscoelastic and granular (Dahl-family) cores "
-                         f"(model = {scene.core.model!r}: beam1d)")
+        raise ValueError(f"{core_path}: plane2d supports elastic, viscoelastic and granular (Dahl-family or "
+                         f"Masing/Iwan) cores (model = {scene.core.model!r}: beam1d)")
     layers = []
     for which in ("bottom", "core", "top"):
         material, path = scene.materials[scene.layers[which].material], _material_path(scene.layers, which, tables)

@@ -45,7 +45,7 @@ def test_iwan_material_builds_the_masing_law_with_its_defaults():
     ({"G_max": None}, "materials.core.G_max is required (small-strain shear modulus G_max, Pa (> 0))"),
     ({"nodes_per_decade": 2.5}, "materials.core.nodes_per_decade must be an integer (got 2.5)"),
     ({"node_min": 1e-2, "node_max": 1e-3}, "materials.core.node_max must be > node_min, got 0.001 <= 0.01"),
-    ({"G_T": 1e7}, "materials.core.G_T is not a known key (allowed: G_E, G_max, a, b, density, gamma_E, "
+    ({"G_T": 1e7}, "materials.core.G_T is not a known key (allowed: G_E, G_max, K, a, b, density, gamma_E, "
                    "gamma_r, node_max, node_min, nodes_per_decade)"),
     ({"density": None}, "materials.core.density is required"),
 ])

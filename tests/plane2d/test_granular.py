@@ -207,11 +207,52 @@ def test_dissipation_density_of_gamma_eq_is_the_stiffness_loss(plane):
         [np.average(d, weights=w) for d, w in zip(pm["dp"].reshape(-1, 9), core.w.reshape(-1, 9))]), rel=1e-12)
 
 
-def test_a_masing_core_is_refused_naming_beam1d():
+def _iwan(kind, amplitudes, K=120e6, **model):
+    raw = tomllib.loads((EXAMPLE.parent / "iwan_cantilever.toml").read_text())
+    raw["model"] = {"kind": kind, **model}
+    if K is not None:
+        raw["materials"]["beads"]["K"] = K
+    raw["analysis"] = {"type": "modal", "modes": 2, "amplitudes": list(amplitudes)}
+    raw["output"] = {"vtk": False, "plots": False}
+    return raw
+
+
+def test_a_masing_core_needs_k_and_tends_to_the_elastic_core_at_small_amplitude():
+    """A Masing/Iwan core (``model = "iwan"``, the fitted law of ``material from-grains``) in
+    plane2d: without a bulk modulus it is refused naming materials.beads.K; at 1e-12 m the
+    equivalent-linear modes are those of an elastic core at G_T with nu from K (the model's own
+    forms, ``Plane2D.solve_modes``) and damp by < 1e-3 (no Jenkins element slips there)."""
+    import beamdamp
+    from beamdamp.scene import MODELS, scene_from_dict
+
+    with pytest.raises(ValueError, match=r"materials\.beads\.K"):
+        beamdamp.run(_iwan("plane2d", [1e-4], K=None, elements=12, layer_elements=[1, 2, 1]))
+    raw = _iwan("plane2d", [1e-12], elements=12, layer_elements=[1, 2, 1])
+    summary = beamdamp.run(raw)
+    scene = scene_from_dict(raw)
+    # G_T: the Iwan assembly's small-strain modulus (its discretised backbone: G_max to 3e-5)
+    G, K = float(np.real(scene.core.law.complex_modulus(0.0))), 120e6
+    assert G == pytest.approx(57e6, rel=1e-4)
+    elastic = MODELS["plane2d"].build(scene)          # the core at G_T with nu from K
+    assert elastic.layers[1].G == pytest.approx(G, rel=1e-12)
+    assert elastic.layers[1].nu == pytest.approx((3 * K - 2 * G) / (2 * (3 * K + G)), rel=1e-12)
+    linear = solve_modes(elastic, 2)
+    for mode, f in zip(summary["modes"], linear.frequency_hz):
+        r = mode["curve"][0]
+        assert r["frequency_hz"] == pytest.approx(f, rel=1e-6) and 0 <= r["loss_factor"] < 1e-3
+
+
+@pytest.mark.slow
+def test_a_masing_core_agrees_with_beam1d_on_the_iwan_example():
+    """The Iwan cantilever (thin core) at 1e-5, 1e-4, 1e-3 m: plane2d 80 x (2, 4, 2) against beam1d
+    40 elements, f within 1 % and eta within 3 % (measured: 0.57 % and 1.7 %, both at mode 2, 1 mm,
+    where eta ~ 1)."""
     import beamdamp
 
-    raw = tomllib.loads((EXAMPLE.parent / "iwan_cantilever.toml").read_text())
-    raw["model"] = {"kind": "plane2d", "elements": 12, "layer_elements": [1, 2, 1]}
-    raw["analysis"] = {"type": "modal", "modes": 1, "amplitudes": [1e-4]}
-    with pytest.raises(ValueError, match="Dahl-family.*beam1d"):
-        beamdamp.run(raw)
+    A = [1e-5, 1e-4, 1e-3]
+    one = beamdamp.run(_iwan("beam1d", A, elements=40))
+    two = beamdamp.run(_iwan("plane2d", A, elements=80, layer_elements=[2, 4, 2]))
+    for m1, m2 in zip(one["modes"], two["modes"]):
+        for r1, r2 in zip(m1["curve"], m2["curve"]):
+            assert r2["frequency_hz"] == pytest.approx(r1["frequency_hz"], rel=1e-2)
+            assert r2["loss_factor"] == pytest.approx(r1["loss_factor"], rel=3e-2)

@@ -311,6 +311,10 @@ def plane2d_core(scene, model) -> Plane2DCore:
     name = f"materials.{scene.layers['core'].material}"
     if not hasattr(law, "kernel"):
         raise ValueError(f"{name}.model = {scene.core.model!r}: " + _NO_KERNEL.format(type(law).__name__))
+    if getattr(law, "hysteretic", False) and not hasattr(law, "mu_D"):
+        raise ValueError(f"{name}.model = {scene.core.model!r}: the plane2d transient has a tensor element for "
+                         f"a Dahl law only, not for a {type(law).__name__} (its modal and frf are in plane2d; its "
+                         "transient: beam1d)")
     if hasattr(law, "mu_D") and (getattr(law, "n_D", 1.0) != 1.0 or getattr(law, "G_NL", 0.0) != 0.0):
         raise ValueError(f"{name}: n_D = {law.n_D:g}, G_NL = {law.G_NL:g}: the plane2d transient's tensor Dahl element "
                          "needs n_D = 1 and G_NL = 0 (beam1d integrates the others)")

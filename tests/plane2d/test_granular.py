@@ -256,3 +256,13 @@ def test_a_masing_core_agrees_with_beam1d_on_the_iwan_example():
         for r1, r2 in zip(m1["curve"], m2["curve"]):
             assert r2["frequency_hz"] == pytest.approx(r1["frequency_hz"], rel=1e-2)
             assert r2["loss_factor"] == pytest.approx(r1["loss_factor"], rel=3e-2)
+
+
+def test_a_masing_core_transient_in_plane2d_is_refused():
+    import beamdamp
+
+    raw = _iwan("plane2d", [1e-4], elements=12, layer_elements=[1, 2, 1], plane="strain")
+    raw["analysis"] = {"type": "transient", "duration": 0.01,
+                       "excitation": {"kind": "initial-deflection", "mode": 1, "amplitude": 1e-4}}
+    with pytest.raises(ValueError, match=r"materials\.beads\.model = 'iwan'.*beam1d"):
+        beamdamp.run(raw)

@@ -370,8 +370,10 @@ class CoreBeam:
         forces_band = np.ascontiguousarray(forces[:, p], dtype=float) if forces.shape[0] else np.zeros((0, n))
         rec = Records(np.empty((n_steps, n)), np.zeros(n_steps), np.zeros(n_steps), np.empty((n_steps, acc.size)),
                       np.zeros(n_steps, dtype=np.int32))
-        done, _ = self.stepper.run[kind](self._ops, self._work, self.kernel.params, sch, NewtonControl(**control),
-                                         forces_band, c, acc, float(committed["dissipated0"]), ip, int(point), rec)
+        args = (self._ops, self._work, self.kernel.params, sch, NewtonControl(**control))
+        t = StepState(*(np.empty_like(x) for x in c))
+        done, _ = self.stepper.run[kind](self.stepper.run_step(kind, *args, c, t), *args, forces_band, c, t, acc,
+                                         float(committed["dissipated0"]), ip, int(point), rec)
         if done:
             committed.update(u=c.u[ip], v=c.v[ip], a=c.a[ip], f_int=c.f[ip], f_ext=c.f_ext[ip], Mv=c.Mv[ip], acc=acc,
                              state=self.law.state_from(c.g, c.z, c.diss, shape))

@@ -24,7 +24,9 @@ import types
 from typing import Any, NamedTuple
 
 import numpy as np
-from numba import njit, uint64
+from numba import njit, typeof, types as nbtypes, uint64
+from numba.core import cgutils
+from numba.extending import intrinsic
 
 from beamdamp.newmark import ENERGY_FIELDS, _INERTIA_ROUNDOFF, _ROUNDOFF
 
@@ -33,6 +35,38 @@ from beamdamp.newmark import ENERGY_FIELDS, _INERTIA_ROUNDOFF, _ROUNDOFF
 # larger ones called. First-run compilation is what these choices are measured on
 # (docs/granular-core.md, "Law point kernels and one stepper").
 KERNEL = {"cache": True, "no_cfunc_wrapper": True}
+
+
+# A compiled function called through its address instead of by name: Numba links a callee's code
+# into its caller and optimises it there once more (every level again), which made compiling the
+# run four fifths of a transient's first-run compilation. Through an address the caller's module
+# holds only its own code; the callee is compiled (or loaded from the cache) on its own.
+@intrinsic
+def call_native(typingctx, address, *args):
+    """``fn(*args)`` (an int64 result) of the Numba-compiled function at ``address``
+    (``native_address``: compiled for exactly these argument types), Numba's own calling
+    convention, its exceptions propagated. One indirect call: for calls that do much work each."""
+    sig = nbtypes.intp(address, nbtypes.StarArgTuple.from_types(args))
+
+    def codegen(context, builder, signature, llargs):
+        argtys = tuple(signature.args[1])
+        fnty = context.call_conv.get_function_type(nbtypes.intp, argtys)
+        fn = builder.inttoptr(llargs[0], fnty.as_pointer())
+        status, res = context.call_conv.call_function(builder, fn, nbtypes.intp, argtys,
+                                                      cgutils.unpack_tuple(builder, llargs[1]))
+        with cgutils.if_unlikely(builder, status.is_error):
+            context.call_conv.return_status_propagate(builder, status)
+        return res
+
+    return sig, codegen
+
+
+def native_address(fn, argtypes) -> int:
+    """Address of the Numba function ``fn`` (a dispatcher, no CPython wrapper needed) compiled for
+    ``argtypes`` with an int64 result, for ``call_native``: compiled, or loaded from Numba's cache,
+    on first use. Example: ``native_address(f, (typeof(x),))``."""
+    cres = fn.get_compile_result(nbtypes.intp(*argtypes))
+    return cres.library.get_pointer_to_function(cres.fndesc.llvm_func_name)
 
 
 @njit(**KERNEL)
@@ -528,27 +562,26 @@ WORK_IN, KINETIC, ELASTIC, DISSIPATED, VISCOUS, ALGORITHMIC = (
     ENERGY_FIELDS.index(k) for k in ("work_in", "kinetic", "elastic", "dissipated", "viscous", "algorithmic"))
 
 
-def run_template(ops, work, p, sch, nt, forces, c, acc, dissipated0, iperm, point_q, rec):
-    """Up to m = rec.newton.size steps of the bound ``step`` with fixed dt, as Newmark.step.
+def run_template(step, ops, work, p, sch, nt, forces, c, t, acc, dissipated0, iperm, point_q, rec):
+    """Up to m = rec.newton.size steps with fixed dt of the compiled step at the address ``step``
+    (``Stepper.run_step``), as Newmark.step.
 
     ``forces`` (m, n): the external force at the end of each step (0 rows: no force). The committed
     StepState ``c`` (band ordering; c.diss accumulated) and the accounts ``acc`` (newmark.Energy's
     fields; dissipated = w . diss - dissipated0; algorithmic += theta dv.M dv, 0 for HHT) are
-    advanced in place. After each step k: rec.u[k] = u in the original ordering (u[iperm]),
-    rec.gamma[k], rec.tau[k] = strain and stress of core point ``point_q`` (if >= 0),
-    rec.energy[k] = acc, rec.newton[k] = iterations.
+    advanced in place; ``t``, a StepState of c's shapes, holds each trial. After each step k:
+    rec.u[k] = u in the original ordering (u[iperm]), rec.gamma[k], rec.tau[k] = strain and stress
+    of core point ``point_q`` (if >= 0), rec.energy[k] = acc, rec.newton[k] = iterations.
     Returns (steps done, 0) or, when step k failed, (k, its failure code) with the state of step k.
     """
     n, nq, m = c.u.size, ops.w.size, rec.newton.size
     has_C, has_f = ops.band_C.shape[0] > 0, forces.shape[0] > 0
     w = ops.w
-    t = StepState(np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n),
-                  np.empty(nq), np.empty_like(c.z), np.empty(nq), np.empty(nq), np.empty(nq))
     f_next, vm, Cvm = np.zeros(n), np.empty(n), np.empty(n)
     for k in range(m):
         if has_f:
             _copy(forces[k], f_next)
-        it = step(ops, work, p, sch, nt, c, f_next, t)
+        it = call_native(step, ops, work, p, sch, nt, c, f_next, t)
         if it < 0:
             return k, it
         # energy accounts, as Newmark.step
@@ -611,18 +644,25 @@ def update_template(p, g0, g1, z0, z1, tau, tangent, psi, diss):
 # one compiled stepper per law kind
 class Stepper(NamedTuple):
     """The compiled steps and runs of one law kind: ``step[scheme]`` and ``run[scheme]`` for scheme
-    in ("energy-consistent", "hht") (signatures of the templates above), and ``update``
-    (``update_template``)."""
+    in ("energy-consistent", "hht") (signatures of the templates above), ``in_run[scheme]`` the
+    copy of the step that the run calls (``run_step``), and ``update`` (``update_template``)."""
 
     name: str
     step: dict
     run: dict
+    in_run: dict
     update: Any
+
+    def run_step(self, scheme: str, ops, work, p, sch, nt, c, t) -> int:
+        """The address of ``in_run[scheme]`` for these arguments of ``run[scheme]`` (its first one)."""
+        return native_address(self.in_run[scheme],
+                              tuple(map(typeof, (ops, work, p, sch, nt, c))) + (_VECTOR, typeof(t)))
 
 
 _STEPPERS: dict = {}
 _TEMPLATES = {"energy-consistent": ("energy_consistent", energy_consistent_step_template),
               "hht": ("hht", hht_step_template)}
+_VECTOR = typeof(np.zeros(0))          # a float vector's type (the run's f_next)
 
 
 def _kernel_sources(fn) -> str:
@@ -656,6 +696,12 @@ def _bind(template, name: str, python: bool = True, **bound):
     return njit(**KERNEL, no_cpython_wrapper=not python)(fn)
 
 
+# the runs call their step through its address, so one run per scheme serves every law kind (one
+# compiled copy per law's parameter types); one per scheme only for its cache file's name
+# (beamdamp.nonlinear.transient.kernels_cached)
+_RUNS = {scheme: _bind(run_template, f"{stem}_run") for scheme, (stem, _) in _TEMPLATES.items()}
+
+
 def make_stepper(law) -> Stepper:
     """The compiled steps and runs (both schemes) for ``law``'s point kernel (``law.kernel()``,
     constitutive.laws.PointKernel), built once per law kind and kernel source in a process and
@@ -667,14 +713,13 @@ def make_stepper(law) -> Stepper:
     key = (kernel.name, kernel.point)
     if key not in _STEPPERS:
         tag = f"{kernel.name.replace('-', '_')}-{_kernel_sources(kernel.point)}"
-        steps, runs = {}, {}
+        steps, in_run = {}, {}
         for scheme, (stem, template) in _TEMPLATES.items():
             steps[scheme] = _bind(template, f"{stem}_step-{tag}", point=kernel.point)
             # the run calls a copy without the CPython wrapper (which unboxes five tuples of arrays:
             # a fifth of the step's code); ``steps[scheme]`` compiles only where Python calls it
             # (CoreBeam.step: a step that needs halving), compilation being lazy
-            in_run = _bind(template, f"{stem}_step_in_run-{tag}", python=False, point=kernel.point)
-            runs[scheme] = _bind(run_template, f"{stem}_run-{tag}", step=in_run)
+            in_run[scheme] = _bind(template, f"{stem}_step_in_run-{tag}", python=False, point=kernel.point)
         update = _bind(update_template, f"update-{tag}", point=kernel.point)
-        _STEPPERS[key] = Stepper(kernel.name, steps, runs, update)
+        _STEPPERS[key] = Stepper(kernel.name, steps, _RUNS, in_run, update)
     return _STEPPERS[key]

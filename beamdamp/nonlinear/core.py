@@ -30,7 +30,7 @@ from scipy.sparse.csgraph import reverse_cuthill_mckee
 
 from beamdamp.newmark import Structure
 from beamdamp.nonlinear import kernels
-from beamdamp.nonlinear.kernels import (NewtonControl, Records, StepOps, StepScheme, StepState, StepWork, assemble_band,
+from beamdamp.nonlinear.kernels import (NewtonControl, Records, StepOps, StepScheme, StepState, assemble_band,
                                         band_cholesky, band_matvec, band_solve, csr_matvec, make_stepper, mean_stress)
 
 
@@ -98,9 +98,10 @@ class CoreBeam:
         Bt_band = B_band.T.tocsr()
         Bt_band.sort_indices()
         band_C = np.zeros((0, self.bw + 1)) if self.band_C is None else self.band_C
-        self._ops = StepOps(self.band_M, self.band_Kf, band_C, *csr(B_band), *csr(Bt_band), *self.scatter,
+        self._ops_arrays = (self.band_M, self.band_Kf, band_C, *csr(B_band), *csr(Bt_band), *self.scatter,
                             np.ascontiguousarray(self.w.ravel()))
-        self._work = StepWork(np.empty((self._n, self.bw + 1)), np.empty((self._n, self.bw + 1)), np.zeros(4))
+        self._step_ops = None
+        self._work = kernels.step_work(self._n, self.w.size, self.bw)
 
     # ------------------------------------------------------------------ public operators
     @property
@@ -379,6 +380,13 @@ class CoreBeam:
                              state=self.law.state_from(c.g, c.z, c.diss, shape))
             self._kfu_key, self._kfu = committed["u"], c.Kfu[ip]
         return {k: x[:done] for k, x in rec._asdict().items()}
+
+    @property
+    def _ops(self) -> StepOps:
+        """The compiled steps' StepOps, built on first use (it compiles the band kernels)."""
+        if self._step_ops is None:
+            self._step_ops = kernels.step_ops(*self._ops_arrays)
+        return self._step_ops
 
     @property
     def factorisations(self) -> int:

@@ -12,7 +12,9 @@
 - ``make_stepper(law)``: the compiled steps of the two schemes (energy-consistent, HHT-alpha),
   each one whole Newton-solved step calling the law's own point kernel
   (``constitutive.laws.PointKernel``), and their runs: many steps with fixed dt and the energy
-  accounts of ``newmark.Newmark.step`` (no Python between steps). Built once per law kind.
+  accounts of ``newmark.Newmark.step`` (no Python between steps). Built once per law kind; the
+  runs call the step, and the steps the band kernels, through their addresses
+  (``native.call_native``), so that each is compiled and optimised once.
 """
 
 from __future__ import annotations
@@ -24,49 +26,23 @@ import types
 from typing import Any, NamedTuple
 
 import numpy as np
-from numba import njit, typeof, types as nbtypes, uint64
-from numba.core import cgutils
-from numba.extending import intrinsic
+from numba import njit, typeof, uint64
 
 from beamdamp.newmark import ENERGY_FIELDS, _INERTIA_ROUNDOFF, _ROUNDOFF
+from beamdamp.nonlinear.native import NativeFunction, call_native
 
 # Every kernel here is cached and compiled without the C-callable (cfunc) wrapper Numba adds for
 # first-class function use, which nothing here needs; small helpers are inlined (inline="always"),
-# larger ones called. First-run compilation is what these choices are measured on
+# the band kernels and the step called through their addresses (beamdamp.nonlinear.native), the
+# law's point kernel by name. First-run compilation is what these choices are measured on
 # (docs/granular-core.md, "Law point kernels and one stepper").
 KERNEL = {"cache": True, "no_cfunc_wrapper": True}
-
-
-# A compiled function called through its address instead of by name: Numba links a callee's code
-# into its caller and optimises it there once more (every level again), which made compiling the
-# run four fifths of a transient's first-run compilation. Through an address the caller's module
-# holds only its own code; the callee is compiled (or loaded from the cache) on its own.
-@intrinsic
-def call_native(typingctx, address, *args):
-    """``fn(*args)`` (an int64 result) of the Numba-compiled function at ``address``
-    (``native_address``: compiled for exactly these argument types), Numba's own calling
-    convention, its exceptions propagated. One indirect call: for calls that do much work each."""
-    sig = nbtypes.intp(address, nbtypes.StarArgTuple.from_types(args))
-
-    def codegen(context, builder, signature, llargs):
-        argtys = tuple(signature.args[1])
-        fnty = context.call_conv.get_function_type(nbtypes.intp, argtys)
-        fn = builder.inttoptr(llargs[0], fnty.as_pointer())
-        status, res = context.call_conv.call_function(builder, fn, nbtypes.intp, argtys,
-                                                      cgutils.unpack_tuple(builder, llargs[1]))
-        with cgutils.if_unlikely(builder, status.is_error):
-            context.call_conv.return_status_propagate(builder, status)
-        return res
-
-    return sig, codegen
-
-
-def native_address(fn, argtypes) -> int:
-    """Address of the Numba function ``fn`` (a dispatcher, no CPython wrapper needed) compiled for
-    ``argtypes`` with an int64 result, for ``call_native``: compiled, or loaded from Numba's cache,
-    on first use. Example: ``native_address(f, (typeof(x),))``."""
-    cres = fn.get_compile_result(nbtypes.intp(*argtypes))
-    return cres.library.get_pointer_to_function(cres.fndesc.llvm_func_name)
+# The templates below (steps, runs, update) allocate nothing (their temporaries are rows of
+# StepWork) and return no array, so they are compiled without Numba's reference counting (its
+# option _nrt=False): each read of a tuple's array otherwise got an incref and a decref at every
+# exit, a third of the steps' code, which LLVM optimised before pruning it (measured ~30 % of a
+# step's compilation; the same machine code otherwise).
+TEMPLATE = {"_nrt": False}
 
 
 @njit(**KERNEL)
@@ -257,12 +233,27 @@ NOT_CONVERGED, NOT_POSITIVE_DEFINITE = -1, -2        # the step's failure codes
 MEAN_REL = 1e-5
 
 
+class BandLinks(NamedTuple):
+    """The band kernels as the compiled steps call them (``native.NativeFunction``s compiled for
+    the arrays of one StepOps, ``step_ops``): through their addresses, so that Numba does not
+    link and optimise them once more inside every step."""
+
+    B_matvec: Any
+    Bt_matvec: Any
+    add_core_band: Any
+    assemble_band: Any
+    band_cholesky: Any
+    band_solve: Any
+    band_matvec: Any
+
+
 class StepOps(NamedTuple):
-    """The structure of a CoreBeam as the compiled steps read it (band ordering).
+    """The structure of a CoreBeam as the compiled steps read it (band ordering; ``step_ops``).
 
     Band matrices (n, u + 1) of M, K_faces, C (``band_C`` with 0 rows when there is none); B_core
     and B_core^T in CSR (``B_*``, ``Bt_*``: indptr, indices, data); the core's band scatter groups
-    ``S_*`` (``add_core_band``); core weights ``w`` (m^2 per point, so that sum w psi is J)."""
+    ``S_*`` (``add_core_band``); core weights ``w`` (m^2 per point, so that sum w psi is J);
+    ``links`` the band kernels for these arrays (BandLinks)."""
 
     band_M: Any
     band_Kf: Any
@@ -279,6 +270,24 @@ class StepOps(NamedTuple):
     S_i: Any
     S_x: Any
     w: Any
+    links: Any
+
+
+_VECTOR, _MATRIX = typeof(np.zeros(0)), typeof(np.zeros((0, 0)))      # float vectors, band matrices
+
+
+def step_ops(band_M, band_Kf, band_C, B_p, B_i, B_x, Bt_p, Bt_i, Bt_x, S_g, S_e, S_c, S_i, S_x, w) -> StepOps:
+    """The StepOps of these arrays (C-contiguous, float or the CSR/scatter index arrays), its
+    band kernels compiled (or loaded from Numba's cache) for their types."""
+    t = lambda *arrays: tuple(map(typeof, arrays))
+    V, M = _VECTOR, _MATRIX
+    links = BandLinks(NativeFunction(csr_matvec, t(B_p, B_i, B_x) + (V, V)),
+                      NativeFunction(csr_matvec, t(Bt_p, Bt_i, Bt_x) + (V, V)),
+                      NativeFunction(add_core_band, t(S_g, S_e, S_c, S_i, S_x, 0.0) + (V, V)),
+                      NativeFunction(assemble_band, (V, V, V) + t(0.0, 0.0, 0.0, S_g, S_e, S_c, S_i, S_x) + (V, V)),
+                      NativeFunction(band_cholesky, (M,)), NativeFunction(band_solve, (M, V)),
+                      NativeFunction(band_matvec, (M, V, V)))
+    return StepOps(band_M, band_Kf, band_C, B_p, B_i, B_x, Bt_p, Bt_i, Bt_x, S_g, S_e, S_c, S_i, S_x, w, links)
 
 
 class StepScheme(NamedTuple):
@@ -326,11 +335,25 @@ class StepState(NamedTuple):
 class StepWork(NamedTuple):
     """Work arrays kept between calls: ``factor`` (n, u + 1) the Cholesky factor; ``base`` (n, u + 1)
     the constant part of the Newton matrix, rebuilt when its coefficients change; ``key`` (4,): the
-    (c_m, c_c, c_k) it was built for and the number of factorisations so far (diagnostics)."""
+    (c_m, c_c, c_k) it was built for and the number of factorisations so far (diagnostics);
+    scratch ``vec`` (WORK_VECTORS, n) and ``core`` (WORK_CORE, nq), whose rows the steps and runs
+    use for their temporaries (``step_work``)."""
 
     factor: Any
     base: Any
     key: Any
+    vec: Any
+    core: Any
+
+
+# scratch rows of StepWork.vec: a step uses rows 0 .. 8, a run rows 9 .. 11 (it calls a step)
+WORK_VECTORS, WORK_CORE, _RUN_ROW = 12, 3, 9
+
+
+def step_work(n: int, nq: int, bandwidth: int) -> StepWork:
+    """A StepWork for n dofs, nq core points and a band of ``bandwidth`` + 1 diagonals."""
+    return StepWork(np.empty((n, bandwidth + 1)), np.empty((n, bandwidth + 1)), np.zeros(4),
+                    np.empty((WORK_VECTORS, n)), np.empty((WORK_CORE, nq)))
 
 
 class Records(NamedTuple):
@@ -359,12 +382,21 @@ def _copy(src, dst):
 
 
 @njit(cache=True, inline="always")
+def _zeros(x):
+    """x[:] = 0 (1D), returned."""
+    for i in range(x.size):
+        x[i] = 0.0
+    return x
+
+
+@njit(cache=True, inline="always")
 def _constant_part(ops, work, c_m, c_c, c_k):
     """work.base = c_m M + c_c C + c_k K_faces (band), rebuilt only when (c_m, c_c, c_k) change."""
     key = work.key
     if key[0] != c_m or key[1] != c_c or key[2] != c_k:
-        assemble_band(ops.band_M.reshape(-1), ops.band_Kf.reshape(-1), ops.band_C.reshape(-1), c_m, c_c, c_k,
-                      ops.S_g, ops.S_e, ops.S_c, ops.S_i, ops.S_x, np.zeros(ops.w.size), work.base.reshape(-1))
+        call_native(ops.links.assemble_band, ops.band_M.reshape(-1), ops.band_Kf.reshape(-1), ops.band_C.reshape(-1),
+                    c_m, c_c, c_k, ops.S_g, ops.S_e, ops.S_c, ops.S_i, ops.S_x, _zeros(work.core[2]),
+                    work.base.reshape(-1))
         key[0], key[1], key[2] = c_m, c_c, c_k
 
 
@@ -373,8 +405,8 @@ def _factorise(ops, work, c_k, tangent):
     """work.factor = Cholesky of base + c_k B^T diag(w tangent) B; False if not positive definite."""
     flat = work.factor.reshape(-1)
     _copy(work.base.reshape(-1), flat)
-    add_core_band(ops.S_g, ops.S_e, ops.S_c, ops.S_i, ops.S_x, c_k, tangent, flat)
-    if band_cholesky(work.factor) != 0:
+    call_native(ops.links.add_core_band, ops.S_g, ops.S_e, ops.S_c, ops.S_i, ops.S_x, c_k, tangent, flat)
+    if call_native(ops.links.band_cholesky, work.factor) != 0:
         return False
     work.key[3] += 1.0
     return True
@@ -398,7 +430,7 @@ def _correct(ops, work, it, rnorm, r_prev, nt, c_k, tangent, r, du, x):
         if not _factorise(ops, work, c_k, tangent):
             return False
     _copy(r, du)
-    band_solve(work.factor, du)
+    call_native(ops.links.band_solve, work.factor, du)
     for i in range(x.size):
         x[i] += du[i]
     return True
@@ -430,19 +462,19 @@ def energy_consistent_step_template(ops, work, p, sch, nt, c, f_next, out):
     tau0, psi0 = c.tau, c.psi                               # the committed stress and free energy
     # v = v_n + c_v delta, a = c_m delta, and the residual f_mean - M a - f_mean,int - C (v + v_n)/2
     # is r = b - A delta - B^T (w tau_mean) with b = f_mean - K_faces (u_n + dt v_n / 2) - C v_n
-    f_mean, u_pred, b, Ad = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
-    band_matvec(ops.band_Kf, v_n, Ad)                       # Ad as scratch for K_faces v_n
+    S = work.vec
+    f_mean, u_pred, b, Ad = S[0], S[1], S[2], S[3]
+    call_native(ops.links.band_matvec, ops.band_Kf, v_n, Ad)       # Ad as scratch for K_faces v_n
     for i in range(n):
         f_mean[i] = 0.5 * (c.f_ext[i] + f_next[i])
         u_pred[i] = u_n[i] + dt * v_n[i]
         b[i] = f_mean[i] - Kfu_n[i] - 0.5 * dt * Ad[i]
     if has_C:
-        band_matvec(ops.band_C, v_n, Ad)
+        call_native(ops.links.band_matvec, ops.band_C, v_n, Ad)
         for i in range(n):
             b[i] -= Ad[i]
-    delta = np.zeros(n)
-    Btau, r, du = np.empty(n), np.empty(n), np.empty(n)
-    tau_w, tan2 = np.empty(nq), np.empty(nq)
+    delta, Btau, r, du = _zeros(S[4]), S[5], S[6], S[7]
+    tau_w, tan2 = work.core[0], work.core[1]
     u, g1 = out.u, out.g
     floor = c_m * nt.M_norm * (2.0 * dt * _norm(v_n)) * _INERTIA_ROUNDOFF
     scale = max(_norm(f_mean), _norm(c.f), 1e-300)
@@ -451,7 +483,7 @@ def energy_consistent_step_template(ops, work, p, sch, nt, c, f_next, out):
     for it in range(1, nt.max_iter + 1):
         for i in range(n):
             u[i] = u_pred[i] + delta[i]
-        csr_matvec(ops.B_p, ops.B_i, ops.B_x, u, g1)
+        call_native(ops.links.B_matvec, ops.B_p, ops.B_i, ops.B_x, u, g1)
         for q in range(nq):
             g = g1[q]
             tau1, t1, psi1, d = point(p, q, g0[q], g, z0, out.z)
@@ -459,12 +491,12 @@ def energy_consistent_step_template(ops, work, p, sch, nt, c, f_next, out):
             tm, tan_m = _mean_point(g0[q], g, tau0[q], tau1, t1, psi0[q], psi1, d, MEAN_REL)
             tan2[q] = 2.0 * tan_m
             tau_w[q] = w[q] * tm
-        csr_matvec(ops.Bt_p, ops.Bt_i, ops.Bt_x, tau_w, Btau)
+        call_native(ops.links.Bt_matvec, ops.Bt_p, ops.Bt_i, ops.Bt_x, tau_w, Btau)
         if it == 1:                                         # delta = 0
             for i in range(n):
                 r[i] = b[i] - Btau[i]
         else:
-            band_matvec(work.base, delta, Ad)
+            call_native(ops.links.band_matvec, work.base, delta, Ad)
             for i in range(n):
                 r[i] = b[i] - Ad[i] - Btau[i]
         rnorm = _norm(r)
@@ -474,7 +506,7 @@ def energy_consistent_step_template(ops, work, p, sch, nt, c, f_next, out):
             for i in range(n):
                 out.v[i] = v_n[i] + c_v * delta[i]
                 out.a[i] = c_m * delta[i]
-            band_matvec(ops.band_Kf, u, out.Kfu)
+            call_native(ops.links.band_matvec, ops.band_Kf, u, out.Kfu)
             for i in range(n):
                 out.f[i] = 0.5 * (Kfu_n[i] + out.Kfu[i]) + Btau[i]
             return it - 1
@@ -504,23 +536,24 @@ def hht_step_template(ops, work, p, sch, nt, c, f_next, out):
     c_c = (1.0 + al) * ga / (be * dt) if has_C else 0.0
     c_k = 1.0 + al
     _constant_part(ops, work, c_m, c_c, c_k)
-    f_alpha, hist, step_u, tmp = np.empty(n), np.zeros(n), np.empty(n), np.zeros(n)
+    S = work.vec
+    f_alpha, hist, step_u, tmp = S[0], _zeros(S[1]), S[2], _zeros(S[3])
     for i in range(n):
         f_alpha[i] = (1.0 + al) * f_next[i] - al * c.f_ext[i]
     if al != 0.0:
         if has_C:
-            band_matvec(ops.band_C, v_n, tmp)
+            call_native(ops.links.band_matvec, ops.band_C, v_n, tmp)
         for i in range(n):
             hist[i] = -al * (c.f[i] + tmp[i])
     for i in range(n):
         step_u[i] = dt * v_n[i]
         tmp[i] = abs(step_u[i]) + dt * abs(v_n[i])
-    Ma, Cv, Btau, r, du = np.empty(n), np.zeros(n), np.empty(n), np.empty(n), np.empty(n)
-    band_matvec(ops.band_M, tmp, Ma)
+    Ma, Cv, Btau, r, du = S[4], _zeros(S[5]), S[6], S[7], S[8]
+    call_native(ops.links.band_matvec, ops.band_M, tmp, Ma)
     # round-off of the inertia term c_m M (du - dt v_n), the usual limit at small dt
     inertia_floor = c_m * _norm(Ma) * _INERTIA_ROUNDOFF
     f_n_norm, f_alpha_norm = _norm(c.f), _norm(f_alpha)
-    tau_w, tangent = np.empty(nq), np.empty(nq)
+    tau_w, tangent = work.core[0], work.core[1]
     u, v, a, g1, f = out.u, out.v, out.a, out.g, out.f
     energy0 = 0.0
     r_prev = 0.0
@@ -529,17 +562,17 @@ def hht_step_template(ops, work, p, sch, nt, c, f_next, out):
             u[i] = u_n[i] + step_u[i]
             a[i] = c_m * (step_u[i] - dt * v_n[i]) - (0.5 / be - 1.0) * a_n[i]
             v[i] = v_n[i] + dt * ((1.0 - ga) * a_n[i] + ga * a[i])
-        csr_matvec(ops.B_p, ops.B_i, ops.B_x, u, g1)
+        call_native(ops.links.B_matvec, ops.B_p, ops.B_i, ops.B_x, u, g1)
         for q in range(nq):
             tau1, t1, psi1, d = point(p, q, g0[q], g1[q], z0, out.z)
             out.tau[q], out.psi[q], out.diss[q] = tau1, psi1, d
             tangent[q] = t1
             tau_w[q] = w[q] * tau1
-        csr_matvec(ops.Bt_p, ops.Bt_i, ops.Bt_x, tau_w, Btau)
-        band_matvec(ops.band_Kf, u, out.Kfu)
-        band_matvec(ops.band_M, a, Ma)
+        call_native(ops.links.Bt_matvec, ops.Bt_p, ops.Bt_i, ops.Bt_x, tau_w, Btau)
+        call_native(ops.links.band_matvec, ops.band_Kf, u, out.Kfu)
+        call_native(ops.links.band_matvec, ops.band_M, a, Ma)
         if has_C:
-            band_matvec(ops.band_C, v, Cv)
+            call_native(ops.links.band_matvec, ops.band_C, v, Cv)
         for i in range(n):
             f[i] = out.Kfu[i] + Btau[i]
             r[i] = f_alpha[i] - Ma[i] - (1.0 + al) * (f[i] + Cv[i]) - hist[i]
@@ -563,8 +596,8 @@ WORK_IN, KINETIC, ELASTIC, DISSIPATED, VISCOUS, ALGORITHMIC = (
 
 
 def run_template(step, ops, work, p, sch, nt, forces, c, t, acc, dissipated0, iperm, point_q, rec):
-    """Up to m = rec.newton.size steps with fixed dt of the compiled step at the address ``step``
-    (``Stepper.run_step``), as Newmark.step.
+    """Up to m = rec.newton.size steps with fixed dt of the compiled ``step`` (a NativeFunction,
+    ``Stepper.run_step``), as Newmark.step.
 
     ``forces`` (m, n): the external force at the end of each step (0 rows: no force). The committed
     StepState ``c`` (band ordering; c.diss accumulated) and the accounts ``acc`` (newmark.Energy's
@@ -577,7 +610,7 @@ def run_template(step, ops, work, p, sch, nt, forces, c, t, acc, dissipated0, ip
     n, nq, m = c.u.size, ops.w.size, rec.newton.size
     has_C, has_f = ops.band_C.shape[0] > 0, forces.shape[0] > 0
     w = ops.w
-    f_next, vm, Cvm = np.zeros(n), np.empty(n), np.empty(n)
+    f_next, vm, Cvm = _zeros(work.vec[_RUN_ROW]), work.vec[_RUN_ROW + 1], work.vec[_RUN_ROW + 2]
     for k in range(m):
         if has_f:
             _copy(forces[k], f_next)
@@ -591,10 +624,10 @@ def run_template(step, ops, work, p, sch, nt, forces, c, t, acc, dissipated0, ip
         if has_C:
             for i in range(n):
                 vm[i] = 0.5 * (c.v[i] + t.v[i])
-            band_matvec(ops.band_C, vm, Cvm)
+            call_native(ops.links.band_matvec, ops.band_C, vm, Cvm)
             for i in range(n):
                 visc += (t.u[i] - c.u[i]) * Cvm[i]
-        band_matvec(ops.band_M, t.v, t.Mv)
+        call_native(ops.links.band_matvec, ops.band_M, t.v, t.Mv)
         if sch.theta != 0.0:
             for i in range(n):
                 alg += (t.v[i] - c.v[i]) * (t.Mv[i] - c.Mv[i])
@@ -653,30 +686,31 @@ class Stepper(NamedTuple):
     in_run: dict
     update: Any
 
-    def run_step(self, scheme: str, ops, work, p, sch, nt, c, t) -> int:
-        """The address of ``in_run[scheme]`` for these arguments of ``run[scheme]`` (its first one)."""
-        return native_address(self.in_run[scheme],
-                              tuple(map(typeof, (ops, work, p, sch, nt, c))) + (_VECTOR, typeof(t)))
+    def run_step(self, scheme: str, ops, work, p, sch, nt, c, t) -> NativeFunction:
+        """``in_run[scheme]`` for these arguments of ``run[scheme]`` (its first one)."""
+        return NativeFunction(self.in_run[scheme], tuple(map(typeof, (ops, work, p, sch, nt, c))) + (_VECTOR, typeof(t)))
 
 
 _STEPPERS: dict = {}
 _TEMPLATES = {"energy-consistent": ("energy_consistent", energy_consistent_step_template),
               "hht": ("hht", hht_step_template)}
-_VECTOR = typeof(np.zeros(0))          # a float vector's type (the run's f_next)
 
 
-def _kernel_sources(fn) -> str:
-    """Digest of the source files of a point kernel and of the modules and kernels it calls: part of
-    the compiled steppers' names, so that an edited law compiles afresh instead of loading a stale
-    cache (Numba checks only the file of the function it compiles)."""
-    py = getattr(fn, "py_func", fn)
-    files = {inspect.getfile(py)}
-    for name in py.__code__.co_names:
-        obj = py.__globals__.get(name)
-        if isinstance(obj, types.ModuleType) and getattr(obj, "__file__", None):
-            files.add(obj.__file__)
-        elif hasattr(obj, "py_func"):
-            files.add(inspect.getfile(obj.py_func))
+def _kernel_sources(fn=None) -> str:
+    """Digest of the source files of a point kernel ``fn`` and of the modules and kernels it calls,
+    and of ``native`` (whose call_native the templates compile in): part of the compiled steppers'
+    names, so that an edited law compiles afresh instead of loading a stale cache (Numba checks
+    only the file of the function it compiles)."""
+    files = {inspect.getfile(NativeFunction)}
+    if fn is not None:
+        py = getattr(fn, "py_func", fn)
+        files.add(inspect.getfile(py))
+        for name in py.__code__.co_names:
+            obj = py.__globals__.get(name)
+            if isinstance(obj, types.ModuleType) and getattr(obj, "__file__", None):
+                files.add(obj.__file__)
+            elif hasattr(obj, "py_func"):
+                files.add(inspect.getfile(obj.py_func))
     h = hashlib.sha1()
     for f in sorted(files):
         with open(f, "rb") as handle:
@@ -685,21 +719,21 @@ def _kernel_sources(fn) -> str:
 
 
 def _bind(template, name: str, python: bool = True, **bound):
-    """``template`` compiled (njit, KERNEL) with ``bound`` as its globals, under the name ``name``
-    (its cache file's name: one per law kind and kernel source); ``python=False``: callable from
-    compiled code only (no CPython wrapper)."""
+    """``template`` compiled (njit, KERNEL, without reference counting: TEMPLATE) with ``bound`` as
+    its globals, under the name ``name`` (its cache file's name: one per law kind and kernel
+    source); ``python=False``: callable from compiled code only (no CPython wrapper)."""
     g = dict(template.__globals__)
     g.update(bound)
     fn = types.FunctionType(template.__code__, g, name, template.__defaults__)
     fn.__qualname__ = name
     fn.__doc__ = template.__doc__
-    return njit(**KERNEL, no_cpython_wrapper=not python)(fn)
+    return njit(**KERNEL, **TEMPLATE, no_cpython_wrapper=not python)(fn)
 
 
 # the runs call their step through its address, so one run per scheme serves every law kind (one
 # compiled copy per law's parameter types); one per scheme only for its cache file's name
 # (beamdamp.nonlinear.transient.kernels_cached)
-_RUNS = {scheme: _bind(run_template, f"{stem}_run") for scheme, (stem, _) in _TEMPLATES.items()}
+_RUNS = {scheme: _bind(run_template, f"{stem}_run-{_kernel_sources()}") for scheme, (stem, _) in _TEMPLATES.items()}
 
 
 def make_stepper(law) -> Stepper:

@@ -165,7 +165,8 @@ def _profiler(parallel: bool):
             t = tick(buf, out, 4, t)
             dw, power, _ = walls_forces(g, walls, par, dt, pairs.fb.shape[0] + 1)
             t = tick(buf, out, 5, t)
-            load(g, par.alpha, par.gravity)
+            if par.alpha > 0.0 or par.gravity[0] != 0.0 or par.gravity[1] != 0.0 or par.gravity[2] != 0.0:
+                load(g, par.alpha, par.gravity)
             t = tick(buf, out, 6, t)
             acc[1] += diss + dw
             acc[3] += h * (acc[4] + power)

@@ -926,6 +926,8 @@ def _compute_forces(g, pairs, walls, par, dt_inc, parallel):
     x, v, w, r, f, tq, start, js, xi = g.x, g.v, g.w, g.r, g.f, g.tq, pairs.start, pairs.js, pairs.xi
     E, G = par.Estar, par.Gstar
     dnc = 0.0
+    # no gravity and no damping (the shear): skip that loop, a parallel region costs ~7 us
+    loaded = par.alpha > 0.0 or par.gravity[0] != 0.0 or par.gravity[1] != 0.0 or par.gravity[2] != 0.0
     if parallel:
         zero_forces_parallel(g)
         if par.yade:
@@ -935,7 +937,8 @@ def _compute_forces(g, pairs, walls, par, dt_inc, parallel):
             diss = pair_forces_parallel(x, v, w, r, start, js, xi, f, tq, E, G, par.slip, dt_inc, pairs.fb,
                                         pairs.tb)
         dw, power, dncw = wall_forces_parallel(g, walls, par, dt_inc, pairs.fb.shape[0] + 1)
-        gravity_and_damping_parallel(g, par.alpha, par.gravity)
+        if loaded:
+            gravity_and_damping_parallel(g, par.alpha, par.gravity)
     else:
         zero_forces_serial(g)
         if par.yade:
@@ -943,7 +946,8 @@ def _compute_forces(g, pairs, walls, par, dt_inc, parallel):
         else:
             diss = pair_forces_serial(x, v, w, r, start, js, xi, f, tq, E, G, par.slip, dt_inc)
         dw, power, dncw = wall_forces_serial(g, walls, par, dt_inc)
-        gravity_and_damping_serial(g, par.alpha, par.gravity)
+        if loaded:
+            gravity_and_damping_serial(g, par.alpha, par.gravity)
     return diss + dw, power, dnc + dncw
 
 

@@ -118,7 +118,7 @@ class VtkFrames(Recorder):
     def mark(self, run) -> None:
         if run.step in self.steps:
             state = run.nm.state
-            tau = self.law.update(state, state.gamma)[0]
+            tau = self.law.stress(state)      # not a zero update: that would compile the law's update kernel
             write_frame(self.outdir, self.beam, run.step, run.nm.u, np.asarray(tau), np.asarray(state.dissipated))
 
     def close(self, run, completed: bool) -> None:

@@ -183,6 +183,11 @@ def test_settled_needs_the_target_no_drift_and_a_still_network():
     drift = ring * (1.0 + 0.04 * (np.arange(200) / 200 - 0.5))  # mean on target, the halves 2 % apart
     assert not settled(np.c_[drift, z].tolist(), 0.01, 30e3, 200)
     assert not settled(np.c_[ring, z + 0.1 * (np.arange(200) > 100)].tolist(), 0.01, 30e3, 200)  # network rearranged
+    # a relaxation at fixed walls (no target): still to 1e-4 of its own mean, not while P still falls
+    still = 29650.0 * (1.0 + 2e-5 * rng.standard_normal(40))
+    assert settled(np.c_[still, z[:40]].tolist(), 1e-4, None, 40)
+    falling = 29650.0 * (1.0 - 0.05 * np.arange(40) / 40)  # 5 % in the window, as a 40-grain packing did
+    assert not settled(np.c_[falling, z[:40]].tolist(), 1e-4, None, 40)
 
 
 def test_cost_estimate_counts_the_servo_and_the_quasi_static_period():
@@ -199,8 +204,3 @@ def test_cost_estimate_counts_the_servo_and_the_quasi_static_period():
     assert est["servo_settle_steps_guess"] > 0
     assert est["total_steps"] == (est["compression_steps"] + est["servo_settle_steps_guess"]
                                   + est["relaxation_steps_guess"] + 3 * est["steps_per_cycle"])
-    # a relaxation at fixed walls (no target): still to 1e-4 of its own mean, not while P still falls
-    still = 29650.0 * (1.0 + 2e-5 * rng.standard_normal(40))
-    assert settled(np.c_[still, z[:40]].tolist(), 1e-4, None, 40)
-    falling = 29650.0 * (1.0 - 0.05 * np.arange(40) / 40)  # 5 % in the window, as a 40-grain packing did
-    assert not settled(np.c_[falling, z[:40]].tolist(), 1e-4, None, 40)

@@ -277,7 +277,8 @@ def _pair(core, u0, v0, force, theta, **newton):
 
 @pytest.mark.parametrize("law, damped, forced", [
     (DahlLaw(G_E=2e6, G_D=8e6, mu_D=0.25, P=3e4, n_D=0.6, G_NL=5e9), True, True),
-    (PressureDahlLaw(G_E=2e6, G_D=8e6, mu_D=0.25, P0=3e4, R=1e10), False, False),
+    # slow: its own compiled run (~10 s of compilation); the fast suite checks the pressure-Dahl step
+    pytest.param(PressureDahlLaw(G_E=2e6, G_D=8e6, mu_D=0.25, P0=3e4, R=1e10), False, False, marks=pytest.mark.slow),
     (LinearElastic(G=5e6), True, True),
 ], ids=["dahl-nD-GNL-viscous-forced", "pressure-dahl-free", "linear-viscous-forced"])
 def test_compiled_run_is_step_by_step(law, damped, forced):
@@ -348,7 +349,9 @@ def test_compiled_run_hands_a_failing_step_back():
 
 @pytest.mark.parametrize("law, damped", [
     (DahlLaw(G_E=2e6, G_D=8e6, mu_D=0.25, P=3e4, n_D=0.6, G_NL=5e9), True),
-    (PressureDahlLaw(G_E=2e6, G_D=8e6, mu_D=0.25, P0=3e4, R=1e10), False),
+    # slow: its own compiled HHT step (~19 s of compilation); the fast suite checks the pressure-Dahl
+    # energy-consistent step and the HHT path of the Dahl law
+    pytest.param(PressureDahlLaw(G_E=2e6, G_D=8e6, mu_D=0.25, P0=3e4, R=1e10), False, marks=pytest.mark.slow),
 ], ids=["dahl-nD-GNL-viscous", "pressure-dahl"])
 def test_compiled_hht_is_the_python_hht_loop(law, damped):
     # HHT-alpha on the compiled path: its step against the Python loop (same iterations, same

@@ -467,6 +467,9 @@ def test_any_transient_scene_gives_finite_accounts_or_one_line(tmp_path_factory,
     assume(not (_number(duration) and duration > 0.05))
     assume(not (_number(dt) and 0 < dt < 2e-6))
     assume(not (_number(spp) and spp > 400))
+    # A checkpoint costs ~20 ms (an atomic, synced write): every step of a 1e4-step run is minutes.
+    checkpoint, lengthened = analysis.get("checkpoint_every"), {"duration", "time_step", "steps_per_period"}
+    assume(not (_number(checkpoint) and 0 < checkpoint < 100 and lengthened & {path for path, _ in changes}))
     work = tmp_path_factory.mktemp("prop")
     try:
         scene = write_scene(work / "s.toml", small_scene(analysis))

@@ -949,6 +949,26 @@ class _Driver:
                 self.checkpoint("shear", force=self.rows == total_rows)
         self.bar.close()
 
+    def save_sheared(self) -> None:
+        """sheared.npz: the grains after the last cycle, in prepared.npz's format (the walls stopped
+        at theta = 0, the y walls where the shear's servo left them, P the mean wall stress there),
+        so that another run shears these very grains again (``packing = ".../sheared.npz"``): an
+        amplitude sequence on one packing, which tests a law's memory of its largest amplitude.
+        ``shear_history`` lists the amplitudes the grains have been sheared at, oldest first."""
+        import json
+
+        sim, d, inp = self.sim, self.derived, self.inputs
+        for k in range(sim.wpoint.shape[0]):
+            sim.set_wall_motion(k)
+        points, _, _ = sim.wall_planes()
+        lo, hi = np.array(d["box_lo"], dtype=float), np.array(d["box_hi"], dtype=float)
+        lo[1], hi[1] = points[2, 1], points[3, 1]
+        P = float(_wall_stress_state({"wall_force": sim.wall_force}, hi - lo, 0.0)[1])
+        state = {k: d[k] for k in _PREPARED_KEYS if k in d}
+        state.update(box_lo=lo.tolist(), box_hi=hi.tolist(), P_relaxed=P, P_prepared=P,
+                     shear_history=[*d.get("shear_history", []), {"gamma_m": inp.gamma_m, "cycles": inp.cycles}])
+        sim.save_checkpoint(self.folder / "sheared.npz", extra={"prepared": json.dumps(state)}, overwrite=True)
+
     def _advance_servoed(self, n: int) -> float:
         """``n`` steps in chunks of T_c, each followed by the y walls' update of
         :data:`SHEAR_SERVO_LAW`; returns the engine seconds."""
@@ -1080,6 +1100,7 @@ class _Driver:
         if phase == "shear":
             _apply_phase_settings(self.sim, self.inputs, "shear")
             self.shear()
+            self.save_sheared()
         self.bar.close()
         self.finish()
         return self.result
@@ -1336,7 +1357,7 @@ _PREPARED_KEYS = ("r_min", "r_mean", "n_particles", "volume_spheres", "box_lo", 
                   "relaxation_criterion", "P_relaxed", "P_prepared", "n_rattlers", "Z_relaxed", "Z_no_rattlers_relaxed",
                   "relaxed_E_kin_over_E_el", "relaxed_jammed_E_kin_over_E_el", "gravity_stress_ratio", "dt",
                   "servo_exit", "relaxation_exit",
-                  "dt_rayleigh", "time_step_rule", "dt_reductions")
+                  "dt_rayleigh", "time_step_rule", "dt_reductions", "shear_history")
 
 
 def _load_prepared(inputs: ShearInputs):

@@ -6,6 +6,8 @@ Layout of a run folder::
     timeseries.csv    one row per shear sample, header of named columns (SI, units in run.json)
     preparation.csv   one row per sample of the compression and relaxation
     packing.csv       x, y, z, r of the relaxed packing; box bounds in '#' header lines
+    prepared.npz      the whole relaxed state (another run shears it: packing = ".../prepared.npz")
+    sheared.npz       the same after the last cycle (an amplitude sequence on one packing)
     checkpoint.npz    engine state (+ checkpoint.prev.npz, the one before) for --resume
     snapshots/        optional VTK snapshots (.vtu + .pvd)
 
@@ -36,6 +38,8 @@ RUN_FILES = (
     "packing.csv",
     "prepared.npz",
     "prepared.npz.tmp",
+    "sheared.npz",
+    "sheared.npz.tmp",
     "checkpoint.npz",
     "checkpoint.prev.npz",
     "checkpoint.npz.tmp",

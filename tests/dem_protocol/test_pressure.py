@@ -133,6 +133,24 @@ def test_shear_from_prepared_state_repeats_the_run(glass_run, tmp_path):
         run_shear(ShearInputs(**{**TINY_P, "packing": str(prepared), "E": 70e9}), tmp_path / "y", progress=False)
 
 
+def test_sheared_state_continues_the_same_grains(glass_run, tmp_path):
+    """sheared.npz is the state after the last cycle: a run sheared from it starts where the first
+    one ended (the same mean stress at theta = 0), and the amplitudes the grains have seen are
+    recorded, oldest first."""
+    import json
+
+    first = glass_run.timeseries
+    following = run_shear(ShearInputs(**{**TINY_P, "packing": str(glass_run.folder / "sheared.npz"), "gamma_m": 1e-4,
+                                         "cycles": 1, "skip_cycles": 0, "noise_cycle": False}),
+                          tmp_path / "following", progress=False)
+    assert following.timeseries["P"][0] == pytest.approx(first["P"][-1], rel=1e-9)
+    assert following.timeseries["P"][0] != pytest.approx(glass_run.run["derived"]["P_prepared"], rel=1e-6)
+    assert following.run["derived"]["shear_history"] == [{"gamma_m": 1e-3, "cycles": 2}]
+    with np.load(following.folder / "sheared.npz") as data:
+        history = json.loads(str(data["extra__prepared"]))["shear_history"]
+    assert history == [{"gamma_m": 1e-3, "cycles": 2}, {"gamma_m": 1e-4, "cycles": 1}]
+
+
 def test_pressure_controlled_shear_holds_p_where_constant_volume_drifts(glass_run, tmp_path):
     """The same prepared grains sheared at gamma_m = 3e-3 both ways: at constant volume the mean
     stress leaves the target (dilatancy: +16 % for these 40 grains); with the y walls servoed it

@@ -15,8 +15,9 @@ one; the 1-thread parallel/serial ratio (the price of the race-free arrangement)
 Then a per-phase profile of each variant (`--profile-steps` steps, 0: none): the phases of
 dem.kernels.run_steps_* timed inside one compiled loop that calls the same kernels in the same order,
 with the wall clock and this thread's CPU clock (clock_gettime, about 1 us a reading) around each
-phase. On one thread the CPU column is the phase's cost; the phases that stay serial in the parallel
-variant (the neighbour-list build, the wall planes) bound its speed-up (Amdahl), printed as
+phase. On one thread the CPU column is the phase's cost (coarse phases: the parallel variant has only two
+parallel regions per step); the phases that stay serial in the parallel variant (the
+neighbour-list build, the wall planes) bound its speed-up (Amdahl), printed as
 1 / (s + (1 - s) / T) from their share s of the one-thread parallel step. On T threads only the wall
 column means anything (the other threads' CPU is not this thread's), and only on an idle machine.
 """
@@ -89,15 +90,17 @@ def interleaved(packing: Path, steps: int, rounds: int, threads: int, warmup: in
     return out
 
 
-PHASES = ("kick + drift", "neighbour list", "wall planes", "zero forces", "sphere-sphere", "walls",
-          "gravity + damping", "kick", "bookkeeping")
+PHASES = ("neighbour list", "wall planes", "sphere-sphere", "per-sphere", "bookkeeping")
 SERIAL_PHASES = ("neighbour list", "wall planes", "bookkeeping")  # serial in the parallel variant too
 
 
 def _profiler(parallel: bool):
-    """A compiled copy of dem.kernels._run_steps (the default conventions) with clock readings
+    """A compiled copy of dem.kernels.run_steps_* (the default conventions) with clock readings
     between its phases: (n_steps, dt, g, pairs, walls, par, acc, counters, out (2, len(PHASES)))
-    adds each phase's wall and thread-CPU seconds to out[0], out[1]; returns the pairs."""
+    adds each phase's wall and thread-CPU seconds to out[0], out[1]; returns the pairs.
+    'sphere-sphere' is the pair scatter (parallel: its region, without the buffers' sum);
+    'per-sphere' the rest of the force evaluation and the kicks and drift (serial: zeroing, walls,
+    gravity/damping and both half kicks and the drift; parallel: the one per-sphere pass)."""
     import ctypes
 
     from numba import njit
@@ -108,10 +111,7 @@ def _profiler(parallel: bool):
     clock_gettime.argtypes = [ctypes.c_int, ctypes.c_void_p]
     clock_gettime.restype = ctypes.c_int
     MONOTONIC, THREAD_CPU = 1, 3
-    kick_drift = K.kick_drift_parallel if parallel else K.kick_drift_serial
-    zero = K.zero_forces_parallel if parallel else K.zero_forces_serial
-    kick = K.kick_parallel if parallel else K.kick_serial
-    load = K.gravity_and_damping_parallel if parallel else K.gravity_and_damping_serial
+    LIST, PLANES, PAIRS, SPHERES, BOOK = range(5)
 
     @njit
     def now(buf):
@@ -128,56 +128,75 @@ def _profiler(parallel: bool):
         return w, c
 
     @njit
-    def pair_forces(g, pairs, par, dt):
-        if parallel:
-            return K.pair_forces_parallel(g.x, g.v, g.w, g.r, pairs.start, pairs.js, pairs.xi, g.f, g.tq,
-                                          par.Estar, par.Gstar, par.slip, dt, pairs.fb, pairs.tb)
-        return K.pair_forces_serial(g.x, g.v, g.w, g.r, pairs.start, pairs.js, pairs.xi, g.f, g.tq, par.Estar,
-                                    par.Gstar, par.slip, dt)
-
-    @njit
-    def walls_forces(g, walls, par, dt, nchunks):
-        if parallel:
-            return K.wall_forces_parallel(g, walls, par, dt, nchunks)
-        return K.wall_forces_serial(g, walls, par, dt)
-
-    @njit
-    def steps(n_steps, dt, g, pairs, walls, par, acc, counters, out):
+    def serial_steps(n_steps, dt, g, pairs, walls, par, acc, counters, out):
         buf = np.zeros(2, dtype=np.int64)
         h = 0.5 * dt
         half_skin2 = 0.25 * par.skin * par.skin
         damped = par.alpha > 0.0
+        loaded = par.alpha > 0.0 or par.gravity[0] != 0.0 or par.gravity[1] != 0.0 or par.gravity[2] != 0.0
         t = now(buf)
         for _ in range(n_steps):
-            work, dmax2 = kick_drift(g, h, dt, damped)
-            t = tick(buf, out, 0, t)
+            work, dmax2 = K.kick_drift_serial(g, h, dt, damped)
+            t = tick(buf, out, SPHERES, t)
             acc[2] -= work
             acc[0] = (counters[0] + 1) * dt
             if dmax2 > half_skin2:
                 pairs = K.rebuild_pairs(g, pairs, par)
                 counters[1] += 1
-            t = tick(buf, out, 1, t)
+            t = tick(buf, out, LIST, t)
             K.wall_geometry(acc[0], walls)
-            t = tick(buf, out, 2, t)
-            zero(g)
-            t = tick(buf, out, 3, t)
-            diss = pair_forces(g, pairs, par, dt)
-            t = tick(buf, out, 4, t)
-            dw, power, _ = walls_forces(g, walls, par, dt, pairs.fb.shape[0] + 1)
-            t = tick(buf, out, 5, t)
-            if par.alpha > 0.0 or par.gravity[0] != 0.0 or par.gravity[1] != 0.0 or par.gravity[2] != 0.0:
-                load(g, par.alpha, par.gravity)
-            t = tick(buf, out, 6, t)
+            t = tick(buf, out, PLANES, t)
+            K.zero_forces_serial(g)
+            t = tick(buf, out, SPHERES, t)
+            diss = K.pair_forces_serial(g.x, g.v, g.w, g.r, pairs.start, pairs.js, pairs.xi, g.f, g.tq, par.Estar,
+                                        par.Gstar, par.slip, dt)
+            t = tick(buf, out, PAIRS, t)
+            dw, power, _ = K.wall_forces_serial(g, walls, par, dt)
+            if loaded:
+                K.gravity_and_damping_serial(g, par.alpha, par.gravity)
+            t = tick(buf, out, SPHERES, t)
             acc[1] += diss + dw
             acc[3] += h * (acc[4] + power)
             acc[4] = power
-            t = tick(buf, out, 8, t)
-            acc[2] -= kick(g, h, damped)
+            t = tick(buf, out, BOOK, t)
+            acc[2] -= K.kick_serial(g, h, damped)
             counters[0] += 1
-            t = tick(buf, out, 7, t)
+            t = tick(buf, out, SPHERES, t)
         return pairs
 
-    return steps
+    @njit
+    def parallel_steps(n_steps, dt, g, pairs, walls, par, acc, counters, out):
+        buf = np.zeros(2, dtype=np.int64)
+        h = 0.5 * dt
+        half_skin2 = 0.25 * par.skin * par.skin
+        rows = K.chunk_rows(pairs.start, pairs.fb.shape[0] + 1)
+        _, _, _, _, work, dmax2 = K.sphere_pass_parallel(g, walls, par, pairs, rows, dt, h, dt, False, False, True)
+        t = now(buf)
+        for s in range(n_steps):
+            acc[2] -= work
+            acc[0] = (counters[0] + 1) * dt
+            if dmax2 > half_skin2:
+                pairs = K.rebuild_pairs(g, pairs, par)
+                rows = K.chunk_rows(pairs.start, pairs.fb.shape[0] + 1)
+                counters[1] += 1
+            t = tick(buf, out, LIST, t)
+            K.wall_geometry(acc[0], walls)
+            t = tick(buf, out, PLANES, t)
+            diss, _ = K.scatter_parallel(g.x, g.v, g.w, g.r, pairs.start, pairs.js, pairs.xi, g.f, g.tq, pairs.fb,
+                                         pairs.tb, rows, par.Estar, par.Gstar, par.slip, dt, False)
+            t = tick(buf, out, PAIRS, t)
+            dw, power, _, work2, work, dmax2 = K.sphere_pass_parallel(g, walls, par, pairs, rows, dt, h, dt, True,
+                                                                      True, s + 1 < n_steps)
+            t = tick(buf, out, SPHERES, t)
+            acc[1] += diss + dw
+            acc[3] += h * (acc[4] + power)
+            acc[4] = power
+            acc[2] -= work2
+            counters[0] += 1
+            t = tick(buf, out, BOOK, t)
+        return pairs
+
+    return parallel_steps if parallel else serial_steps
 
 
 def phase_profile(packing: Path, steps: int, threads: int) -> dict:

@@ -284,29 +284,18 @@ def _add_chunks(fb, tb, f, tq, rows):
                     tq[i, a] += tb[c, i, a]
 
 
-@njit(cache=True, fastmath=_FAST, parallel=True)
+@njit(cache=True)
 def pair_forces_parallel(x, v, w, r, start, js, xi, f, tq, Estar, Gstar, slip, dt_inc, fb, tb):
     """Same as :func:`pair_forces_serial` with threads: the rows are cut into T = fb.shape[0] + 1
-    chunks of about equal pair counts (:func:`chunk_rows`), one per thread; chunk 0 scatters into
-    f, tq, chunk c >= 1 into its private buffers fb[c-1], tb[c-1] (N, 3), which are then added per
-    sphere (each pair and its history belong to one chunk). Deterministic for a given T;
-    T = 1 is the serial kernel, bit for bit."""
-    nchunks = fb.shape[0] + 1
-    rows = chunk_rows(start, nchunks)
-    dc = np.zeros(nchunks)
-    for c in prange(nchunks):
-        if c == 0:
-            dc[c] = _scatter_rows(rows[0], rows[1], x, v, w, r, start, js, xi, f, tq, Estar, Gstar, slip,
-                                  dt_inc)
-        else:
-            fc, tc = _private_buffers(fb, tb, c, rows[c])
-            dc[c] = _scatter_rows(rows[c], rows[c + 1], x, v, w, r, start, js, xi, fc, tc, Estar, Gstar, slip,
-                                  dt_inc)
-    if nchunks > 1:
+    chunks of about equal pair counts (:func:`chunk_rows`), one per thread (:func:`scatter_parallel`);
+    chunk 0 scatters into f, tq, chunk c >= 1 into its private buffers fb[c-1], tb[c-1] (N, 3),
+    which are then added per sphere (:func:`_add_chunks`; each pair and its history belong to one
+    chunk). Deterministic for a given T; T = 1 is the serial kernel, bit for bit. (The step does
+    not call it: it adds the buffers in its per-sphere pass, :func:`sphere_pass_parallel`.)"""
+    rows = chunk_rows(start, fb.shape[0] + 1)
+    diss, _ = scatter_parallel(x, v, w, r, start, js, xi, f, tq, fb, tb, rows, Estar, Gstar, slip, dt_inc, False)
+    if fb.shape[0] > 0:
         _add_chunks(fb, tb, f, tq, rows)
-    diss = 0.0
-    for c in range(nchunks):
-        diss += dc[c]
     return diss
 
 
@@ -475,24 +464,50 @@ def pair_forces_serial_yade(x, v, w, r, start, js, fs, f, tq, Estar, Gstar, mu, 
     return _scatter_rows_yade(0, x.shape[0], x, v, w, r, start, js, fs, f, tq, Estar, Gstar, mu, dt_inc)
 
 
-@njit(cache=True, fastmath=_FAST, parallel=True)
+@njit(cache=True)
 def pair_forces_parallel_yade(x, v, w, r, start, js, fs, f, tq, Estar, Gstar, mu, dt_inc, fb, tb):
     """:func:`pair_forces_parallel` with Yade's conventions. Returns (D_slip, D_nc) of this update (J)."""
-    nchunks = fb.shape[0] + 1
-    rows = chunk_rows(start, nchunks)
+    rows = chunk_rows(start, fb.shape[0] + 1)
+    diss, dnc = scatter_parallel(x, v, w, r, start, js, fs, f, tq, fb, tb, rows, Estar, Gstar, mu, dt_inc, True)
+    if fb.shape[0] > 0:
+        _add_chunks(fb, tb, f, tq, rows)
+    return diss, dnc
+
+
+# The parallel step has two parallel regions per step (a thread that loses its core on a shared
+# machine stalls its partner at every region's join, so their count matters more than their size):
+# the sphere-sphere scatter over row chunks (:func:`scatter_parallel`), and one per-sphere pass
+# (:func:`sphere_pass_parallel`) that adds the chunk buffers, the walls, gravity and damping, the
+# second half kick and the next step's first half kick, drift and zeroing. Each prange body is one
+# ordinary call (LLVM inlines it), so the parfor passes see a small loop: compilation stays short.
+@njit(cache=True, fastmath=_FAST)
+def _scatter_chunk(c, rows, x, v, w, r, start, js, hist, f, tq, fb, tb, Estar, Gstar, law, dt_inc, yade):
+    """Rows rows[c]..rows[c+1]-1 of the half list scattered into f, tq (chunk 0) or into the
+    chunk's private buffers fb[c-1], tb[c-1] (zeroed from rows[c] on). law: the slip ratio, or mu
+    with Yade's conventions (yade). Returns (dissipation, D_nc) (J)."""
+    lo, hi = rows[c], rows[c + 1]
+    if c == 0:
+        fc, tc = f, tq
+    else:
+        fc, tc = _private_buffers(fb, tb, c, lo)
+    if yade:
+        return _scatter_rows_yade(lo, hi, x, v, w, r, start, js, hist, fc, tc, Estar, Gstar, law, dt_inc)
+    return _scatter_rows(lo, hi, x, v, w, r, start, js, hist, fc, tc, Estar, Gstar, law, dt_inc), 0.0
+
+
+@njit(cache=True, parallel=True)
+def scatter_parallel(x, v, w, r, start, js, hist, f, tq, fb, tb, rows, Estar, Gstar, law, dt_inc, yade):
+    """The sphere-sphere contacts of the row chunks rows (T + 1 bounds, :func:`chunk_rows`; T =
+    fb.shape[0] + 1), one chunk per prange iteration (:func:`_scatter_chunk`): chunk 0 into f, tq,
+    chunk c >= 1 into fb[c-1], tb[c-1], not yet added. Returns (dissipation, D_nc) summed in chunk
+    order (J)."""
+    nchunks = rows.shape[0] - 1
     dc = np.zeros((nchunks, 2))
     for c in prange(nchunks):
-        if c == 0:
-            ds, dn = _scatter_rows_yade(rows[0], rows[1], x, v, w, r, start, js, fs, f, tq, Estar, Gstar, mu,
-                                        dt_inc)
-        else:
-            fc, tc = _private_buffers(fb, tb, c, rows[c])
-            ds, dn = _scatter_rows_yade(rows[c], rows[c + 1], x, v, w, r, start, js, fs, fc, tc, Estar, Gstar,
-                                        mu, dt_inc)
-        dc[c, 0] = ds
-        dc[c, 1] = dn
-    if nchunks > 1:
-        _add_chunks(fb, tb, f, tq, rows)
+        d0, d1 = _scatter_chunk(c, rows, x, v, w, r, start, js, hist, f, tq, fb, tb, Estar, Gstar, law, dt_inc,
+                                yade)
+        dc[c, 0] = d0
+        dc[c, 1] = d1
     diss = 0.0
     dnc = 0.0
     for c in range(nchunks):
@@ -725,22 +740,6 @@ def wall_forces_serial(g, walls, par, dt_inc):
     return _wall_totals(sums, walls.force, walls.moment)
 
 
-@njit(cache=True, fastmath=_FAST, parallel=True)
-def wall_forces_parallel(g, walls, par, dt_inc, nchunks):
-    """:func:`wall_forces_serial` with threads: the spheres are cut into nchunks equal row ranges,
-    one per thread, each with its own per-wall sums, added in chunk order (each sphere's contacts
-    belong to one chunk). Deterministic for a given nchunks; 1 is the serial kernel, bit for bit."""
-    n = g.x.shape[0]
-    sums = np.zeros((nchunks, walls.cur.shape[0], 9 if par.yade else 8))
-    for c in prange(nchunks):
-        _wall_rows(c * n // nchunks, (c + 1) * n // nchunks, g, walls, sums[c], dt_inc, par.yade)
-    for c in range(1, nchunks):
-        for k in range(sums.shape[1]):
-            for q in range(sums.shape[2]):
-                sums[0, k, q] += sums[c, k, q]
-    return _wall_totals(sums[0], walls.force, walls.moment)
-
-
 # --------------------------------------------------------------------------------------------
 # neighbour list: cell list -> half Verlet list in CSR form, history carried over
 # --------------------------------------------------------------------------------------------
@@ -880,14 +879,6 @@ def zero_forces_serial(g):
         _zero_forces_of(i, f, tq)
 
 
-@njit(cache=True, parallel=True)
-def zero_forces_parallel(g):
-    """:func:`zero_forces_serial` with threads."""
-    f, tq = g.f, g.tq
-    for i in prange(f.shape[0]):
-        _zero_forces_of(i, f, tq)
-
-
 @njit(cache=True, inline="always")
 def _load_of(i, v, w, m, f, tq, fd, tqd, alpha, gravity, gravitating):
     """Gravity m_i g added to f[i] (if gravitating); Cundall's local damping of sphere i,
@@ -910,45 +901,10 @@ def gravity_and_damping_serial(g, alpha, gravity):
         _load_of(i, v, w, m, f, tq, fd, tqd, alpha, gravity, gravitating)
 
 
-@njit(cache=True, parallel=True)
-def gravity_and_damping_parallel(g, alpha, gravity):
-    """:func:`gravity_and_damping_serial` with threads."""
-    v, w, m, f, tq, fd, tqd = g.v, g.w, g.m, g.f, g.tq, g.fd, g.tqd
-    gravitating = gravity[0] != 0.0 or gravity[1] != 0.0 or gravity[2] != 0.0
-    for i in prange(f.shape[0]):
-        _load_of(i, v, w, m, f, tq, fd, tqd, alpha, gravity, gravitating)
-
-
 @njit(cache=True, inline="always")
-def _compute_forces(g, pairs, walls, par, dt_inc, parallel):
-    """:func:`compute_forces_serial` (parallel = False) or :func:`compute_forces_parallel` (True; a
-    constant, so that each variant compiles only its own kernels)."""
-    x, v, w, r, f, tq, start, js, xi = g.x, g.v, g.w, g.r, g.f, g.tq, pairs.start, pairs.js, pairs.xi
-    E, G = par.Estar, par.Gstar
-    dnc = 0.0
-    # no gravity and no damping (the shear): skip that loop, a parallel region costs ~7 us
-    loaded = par.alpha > 0.0 or par.gravity[0] != 0.0 or par.gravity[1] != 0.0 or par.gravity[2] != 0.0
-    if parallel:
-        zero_forces_parallel(g)
-        if par.yade:
-            diss, dnc = pair_forces_parallel_yade(x, v, w, r, start, js, xi, f, tq, E, G, par.mu, dt_inc,
-                                                  pairs.fb, pairs.tb)
-        else:
-            diss = pair_forces_parallel(x, v, w, r, start, js, xi, f, tq, E, G, par.slip, dt_inc, pairs.fb,
-                                        pairs.tb)
-        dw, power, dncw = wall_forces_parallel(g, walls, par, dt_inc, pairs.fb.shape[0] + 1)
-        if loaded:
-            gravity_and_damping_parallel(g, par.alpha, par.gravity)
-    else:
-        zero_forces_serial(g)
-        if par.yade:
-            diss, dnc = pair_forces_serial_yade(x, v, w, r, start, js, xi, f, tq, E, G, par.mu, dt_inc)
-        else:
-            diss = pair_forces_serial(x, v, w, r, start, js, xi, f, tq, E, G, par.slip, dt_inc)
-        dw, power, dncw = wall_forces_serial(g, walls, par, dt_inc)
-        if loaded:
-            gravity_and_damping_serial(g, par.alpha, par.gravity)
-    return diss + dw, power, dnc + dncw
+def _loaded(par):
+    """Whether there is gravity or local damping to apply (the shear has neither: skipped)."""
+    return par.alpha > 0.0 or par.gravity[0] != 0.0 or par.gravity[1] != 0.0 or par.gravity[2] != 0.0
 
 
 @njit(cache=True)
@@ -957,13 +913,38 @@ def compute_forces_serial(g, pairs, walls, par, dt_inc):
     current positions, with the history advanced over dt_inc (0: re-evaluation only). Returns
     (friction dissipation (J), wall power (W), energy taken out by Yade's non-potential incremental
     spring (J), 0 with the default conventions)."""
-    return _compute_forces(g, pairs, walls, par, dt_inc, False)
+    x, v, w, r, f, tq, start, js, xi = g.x, g.v, g.w, g.r, g.f, g.tq, pairs.start, pairs.js, pairs.xi
+    E, G = par.Estar, par.Gstar
+    dnc = 0.0
+    zero_forces_serial(g)
+    if par.yade:
+        diss, dnc = pair_forces_serial_yade(x, v, w, r, start, js, xi, f, tq, E, G, par.mu, dt_inc)
+    else:
+        diss = pair_forces_serial(x, v, w, r, start, js, xi, f, tq, E, G, par.slip, dt_inc)
+    dw, power, dncw = wall_forces_serial(g, walls, par, dt_inc)
+    if _loaded(par):
+        gravity_and_damping_serial(g, par.alpha, par.gravity)
+    return diss + dw, power, dnc + dncw
+
+
+@njit(cache=True, inline="always")
+def _pair_law(par):
+    """The pair kernels' friction argument: mu with Yade's conventions, else the slip ratio."""
+    return par.mu if par.yade else par.slip
 
 
 @njit(cache=True)
 def compute_forces_parallel(g, pairs, walls, par, dt_inc):
-    """:func:`compute_forces_serial` with the parallel kernels (T = pairs.fb.shape[0] + 1 chunks)."""
-    return _compute_forces(g, pairs, walls, par, dt_inc, True)
+    """:func:`compute_forces_serial` with the parallel step's two regions (T = pairs.fb.shape[0] + 1
+    chunks): :func:`scatter_parallel`, then :func:`sphere_pass_parallel` without kicks (the zeroing
+    before them is serial: this is the measurement path, not the step's)."""
+    zero_forces_serial(g)
+    rows = chunk_rows(pairs.start, pairs.fb.shape[0] + 1)
+    diss, dnc = scatter_parallel(g.x, g.v, g.w, g.r, pairs.start, pairs.js, pairs.xi, g.f, g.tq, pairs.fb, pairs.tb,
+                                 rows, par.Estar, par.Gstar, _pair_law(par), dt_inc, par.yade)
+    dw, power, dncw, _, _, _ = sphere_pass_parallel(g, walls, par, pairs, rows, dt_inc, 0.0, 0.0, True, False,
+                                                    False)
+    return diss + dw, power, dnc + dncw
 
 
 def compute_forces(g, pairs, walls, par, dt_inc):
@@ -1011,15 +992,6 @@ def kick_serial(g, h, damped):
     return work
 
 
-@njit(cache=True, parallel=True)
-def kick_parallel(g, h, damped):
-    """:func:`kick_serial` with threads."""
-    work = 0.0
-    for i in prange(g.x.shape[0]):
-        work += _kick_of(i, g, h, damped)
-    return work
-
-
 @njit(cache=True)
 def kick_drift_serial(g, h, dt, damped):
     """The first half kick and the drift, sphere by sphere in one pass. Returns (damping work (J),
@@ -1032,15 +1004,74 @@ def kick_drift_serial(g, h, dt, damped):
     return work, dmax2
 
 
-@njit(cache=True, parallel=True)
-def kick_drift_parallel(g, h, dt, damped):
-    """:func:`kick_drift_serial` with threads."""
-    work = 0.0
+@njit(cache=True)
+def _sphere_rows(lo, hi, g, walls, par, pairs, rows, sums, out, dt_inc, h, dt, forces, kick, advance):
+    """Spheres lo..hi-1 of the parallel step's per-sphere pass, each in turn: if forces, its chunk
+    buffers added in chunk order (buffer b from row rows[b + 1] on, :func:`_add_chunks`), its wall
+    contacts (per-wall sums into sums) and gravity/damping; if kick, the second half kick; if
+    advance, the next step's first half kick, the drift and the zeroing of f, tq. Writes
+    out = (second-kick damping work, first-kick damping work (J), largest squared displacement
+    since the list build (m^2)). Compiled without fast math, like the serial kicks (same rounding)."""
+    f, tq, fb, tb = g.f, g.tq, pairs.fb, pairs.tb
+    v, w, m, fd, tqd = g.v, g.w, g.m, g.fd, g.tqd
+    damped = par.alpha > 0.0
+    loaded = _loaded(par)
+    gravitating = par.gravity[0] != 0.0 or par.gravity[1] != 0.0 or par.gravity[2] != 0.0
+    w2 = 0.0
+    w1 = 0.0
     dmax2 = 0.0
-    for i in prange(g.x.shape[0]):
-        work += _kick_of(i, g, h, damped)
-        dmax2 = max(dmax2, _drift_of(i, g, dt))
-    return work, dmax2
+    for i in range(lo, hi):
+        if forces:
+            for b in range(fb.shape[0]):
+                if i >= rows[b + 1]:
+                    for a in range(3):
+                        f[i, a] += fb[b, i, a]
+                        tq[i, a] += tb[b, i, a]
+            _wall_rows(i, i + 1, g, walls, sums, dt_inc, par.yade)
+            if loaded:
+                _load_of(i, v, w, m, f, tq, fd, tqd, par.alpha, par.gravity, gravitating)
+        if kick:
+            w2 += _kick_of(i, g, h, damped)
+        if advance:
+            w1 += _kick_of(i, g, h, damped)
+            dmax2 = max(dmax2, _drift_of(i, g, dt))
+            _zero_forces_of(i, f, tq)
+    out[0] = w2
+    out[1] = w1
+    out[2] = dmax2
+
+
+@njit(cache=True, parallel=True)
+def sphere_pass_parallel(g, walls, par, pairs, rows, dt_inc, h, dt, forces, kick, advance):
+    """The per-sphere pass of the parallel step (:func:`_sphere_rows`) on T = pairs.fb.shape[0] + 1
+    equal row ranges, one per prange iteration, with per-range wall sums and work added in range
+    order (deterministic for a given T; T = 1 does what the serial step does, in its order).
+    Returns (wall dissipation (J), wall power (W), Yade's wall D_nc (J), second-kick damping work,
+    first-kick damping work (J), largest squared displacement since the list build (m^2)); the
+    wall sums are written to walls.force, walls.moment when forces."""
+    n = g.x.shape[0]
+    nchunks = pairs.fb.shape[0] + 1
+    sums = np.zeros((nchunks, walls.cur.shape[0], 9 if par.yade else 8))
+    out = np.zeros((nchunks, 3))
+    for c in prange(nchunks):
+        _sphere_rows(c * n // nchunks, (c + 1) * n // nchunks, g, walls, par, pairs, rows, sums[c], out[c], dt_inc,
+                     h, dt, forces, kick, advance)
+    w2 = out[0, 0]
+    w1 = out[0, 1]
+    dmax2 = out[0, 2]
+    for c in range(1, nchunks):
+        w2 += out[c, 0]
+        w1 += out[c, 1]
+        dmax2 = max(dmax2, out[c, 2])
+        for k in range(sums.shape[1]):
+            for q in range(sums.shape[2]):
+                sums[0, k, q] += sums[c, k, q]
+    dw = 0.0
+    power = 0.0
+    dnc = 0.0
+    if forces:
+        dw, power, dnc = _wall_totals(sums[0], walls.force, walls.moment)
+    return dw, power, dnc, w2, w1, dmax2
 
 
 @njit(cache=True)
@@ -1050,42 +1081,6 @@ def rebuild_pairs(g, pairs, par):
     start, js, xi = build_neighbour_list(g.x, g.r, par.skin, pairs.start, pairs.js, pairs.xi)
     _copy(g.x, g.x_build)
     return Pairs(start, js, xi, pairs.fb, pairs.tb)
-
-
-@njit(cache=True, inline="always")
-def _run_steps(n_steps, dt, g, pairs, walls, par, acc, counters, parallel):
-    """:func:`run_steps_serial` (parallel = False) or :func:`run_steps_parallel` (True, a constant)."""
-    h = 0.5 * dt
-    half_skin2 = 0.25 * par.skin * par.skin
-    damped = par.alpha > 0.0
-    for _ in range(n_steps):
-        if parallel:
-            work, dmax2 = kick_drift_parallel(g, h, dt, damped)
-        else:
-            work, dmax2 = kick_drift_serial(g, h, dt, damped)
-        acc[2] -= work
-        acc[0] = (counters[0] + 1) * dt
-        if dmax2 > half_skin2:
-            pairs = rebuild_pairs(g, pairs, par)
-            counters[1] += 1
-        if par.yade:
-            _copy(walls.cur, walls.cur_prev)
-        wall_geometry(acc[0], walls)
-        if parallel:
-            diss, power, dnc = compute_forces_parallel(g, pairs, walls, par, dt)
-        else:
-            diss, power, dnc = compute_forces_serial(g, pairs, walls, par, dt)
-        if par.yade:
-            acc[5] += dnc
-        acc[1] += diss
-        acc[3] += h * (acc[4] + power)
-        acc[4] = power
-        if parallel:
-            acc[2] -= kick_parallel(g, h, damped)
-        else:
-            acc[2] -= kick_serial(g, h, damped)
-        counters[0] += 1
-    return pairs
 
 
 @njit(cache=True)
@@ -1100,15 +1095,66 @@ def run_steps_serial(n_steps, dt, g, pairs, walls, par, acc, counters):
     work is exact per half kick, friction dissipation is the spring energy removed by the Coulomb
     return mapping. Returns the (possibly rebuilt) :class:`Pairs`.
     """
-    return _run_steps(n_steps, dt, g, pairs, walls, par, acc, counters, False)
+    h = 0.5 * dt
+    half_skin2 = 0.25 * par.skin * par.skin
+    damped = par.alpha > 0.0
+    for _ in range(n_steps):
+        work, dmax2 = kick_drift_serial(g, h, dt, damped)
+        acc[2] -= work
+        acc[0] = (counters[0] + 1) * dt
+        if dmax2 > half_skin2:
+            pairs = rebuild_pairs(g, pairs, par)
+            counters[1] += 1
+        if par.yade:
+            _copy(walls.cur, walls.cur_prev)
+        wall_geometry(acc[0], walls)
+        diss, power, dnc = compute_forces_serial(g, pairs, walls, par, dt)
+        if par.yade:
+            acc[5] += dnc
+        acc[1] += diss
+        acc[3] += h * (acc[4] + power)
+        acc[4] = power
+        acc[2] -= kick_serial(g, h, damped)
+        counters[0] += 1
+    return pairs
 
 
 @njit(cache=True)
 def run_steps_parallel(n_steps, dt, g, pairs, walls, par, acc, counters):
-    """:func:`run_steps_serial` with threads: every per-sphere loop, the pair forces and the wall
-    forces run on T = pairs.fb.shape[0] + 1 row chunks (deterministic for a given T; T = 1 is the
-    serial variant bit for bit); the neighbour-list build stays serial."""
-    return _run_steps(n_steps, dt, g, pairs, walls, par, acc, counters, True)
+    """:func:`run_steps_serial` with threads, two parallel regions per step: the sphere-sphere
+    scatter on T = pairs.fb.shape[0] + 1 row chunks (:func:`scatter_parallel`), then one per-sphere
+    pass on T row ranges (:func:`sphere_pass_parallel`: chunk buffers, walls, gravity/damping,
+    second half kick, and the next step's first half kick, drift and zeroing); one more pass before
+    the first step. The same operations per sphere in the same order as the serial step, so
+    deterministic for a given T and T = 1 is the serial variant bit for bit; the neighbour-list
+    build and the wall planes stay serial."""
+    h = 0.5 * dt
+    half_skin2 = 0.25 * par.skin * par.skin
+    law = _pair_law(par)
+    rows = chunk_rows(pairs.start, pairs.fb.shape[0] + 1)
+    _, _, _, _, work, dmax2 = sphere_pass_parallel(g, walls, par, pairs, rows, dt, h, dt, False, False, True)
+    for s in range(n_steps):
+        acc[2] -= work
+        acc[0] = (counters[0] + 1) * dt
+        if dmax2 > half_skin2:
+            pairs = rebuild_pairs(g, pairs, par)
+            rows = chunk_rows(pairs.start, pairs.fb.shape[0] + 1)
+            counters[1] += 1
+        if par.yade:
+            _copy(walls.cur, walls.cur_prev)
+        wall_geometry(acc[0], walls)
+        diss, dnc = scatter_parallel(g.x, g.v, g.w, g.r, pairs.start, pairs.js, pairs.xi, g.f, g.tq, pairs.fb,
+                                     pairs.tb, rows, par.Estar, par.Gstar, law, dt, par.yade)
+        dw, power, dncw, work2, work, dmax2 = sphere_pass_parallel(g, walls, par, pairs, rows, dt, h, dt, True, True,
+                                                                   s + 1 < n_steps)
+        if par.yade:
+            acc[5] += dnc + dncw
+        acc[1] += diss + dw
+        acc[3] += h * (acc[4] + power)
+        acc[4] = power
+        acc[2] -= work2
+        counters[0] += 1
+    return pairs
 
 
 def run_steps(n_steps, dt, g, pairs, walls, par, acc, counters):

@@ -1,0 +1,107 @@
+"""Serial against parallel DEM step of several source trees, alternating, optionally beside a busy process.
+
+    python benchmarks/compare_parallel_trees.py --trees . OTHER_CHECKOUT [...] [--competitor]
+    python benchmarks/compare_parallel_trees.py --trees . OTHER --passes 3 --rounds 2 --json out.json
+
+Each pass runs, for every tree in turn, that tree's own benchmarks/bench_dem_parallel.py in its own
+process (PYTHONPATH = the tree, NUMBA_NUM_THREADS = 2, the threading layer of --layer, a Numba
+cache directory per tree under --numba-cache, so that no tree recompiles after its first pass):
+`--rounds` interleaved rounds of `--steps` shear steps at N = `--n` of the serial variant and
+of the parallel one on one and on two threads. The ratios that matter are per process and round
+(two threads / serial, one thread / serial, wall clock), so a load that changes between
+processes does not enter them; alternating the trees pass by pass spreads what it does to the
+ratios. `--competitor` runs one `while True: pass` Python process at `--competitor-nice` for the
+whole comparison: what a shared core does to each tree's two threads. Prints per tree the ratios of
+all its rounds (median, min-max) and the load averages; `--json` keeps every round.
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+
+def _bench(tree: Path, args, cache: Path) -> dict:
+    script = tree / "benchmarks" / "bench_dem_parallel.py"
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "bench.json"
+        cmd = [sys.executable, str(script), "--n", str(args.n), "--steps", str(args.steps), "--rounds",
+               str(args.rounds), "--json", str(out)]
+        if "--profile-steps" in script.read_text():
+            cmd += ["--profile-steps", "0"]
+        env = dict(os.environ, PYTHONPATH=str(tree), NUMBA_NUM_THREADS="2", NUMBA_THREADING_LAYER=args.layer,
+                   NUMBA_CACHE_DIR=str(cache))
+        proc = subprocess.run(cmd, env=env, cwd=tree, capture_output=True, text=True)
+        if proc.returncode != 0:
+            raise SystemExit(f"{script} failed:\n{proc.stdout[-2000:]}\n{proc.stderr[-2000:]}")
+        return json.loads(out.read_text())["cases"][0]
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--trees", type=Path, nargs="+", required=True, help="source trees (checkouts) to compare")
+    parser.add_argument("--passes", type=int, default=2, help="passes over the trees (default 2)")
+    parser.add_argument("--rounds", type=int, default=3, help="rounds per process (default 3)")
+    parser.add_argument("--steps", type=int, default=300, help="steps per round and variant (default 300)")
+    parser.add_argument("--n", type=int, default=8000, help="particles (a cube, default 8000)")
+    parser.add_argument("--layer", default="omp", choices=["omp", "workqueue", "tbb"], help="threading layer")
+    parser.add_argument("--competitor", action="store_true", help="run one busy Python process meanwhile")
+    parser.add_argument("--competitor-nice", type=int, default=10, help="its niceness (default 10)")
+    parser.add_argument("--numba-cache", type=Path, default=Path(tempfile.gettempdir()) / "beamdamp-tree-caches")
+    parser.add_argument("--json", type=Path, help="write every round here (refuses to overwrite)")
+    args = parser.parse_args(argv)
+    if min(args.passes, args.rounds, args.steps) < 1:
+        raise SystemExit("--passes, --rounds, --steps must be >= 1")
+    if args.json is not None and args.json.exists():
+        raise SystemExit(f"--json: {args.json} exists; give a new path")
+    trees = [t.resolve() for t in args.trees]
+    for t in trees:
+        if not (t / "benchmarks" / "bench_dem_parallel.py").is_file():
+            raise SystemExit(f"--trees: {t} has no benchmarks/bench_dem_parallel.py")
+    competitor = None
+    if args.competitor:
+        competitor = subprocess.Popen([sys.executable, "-c", "while True: pass"],
+                                      preexec_fn=lambda: os.nice(args.competitor_nice))
+    rows = {str(t): [] for t in trees}
+    try:
+        for k in range(args.passes):
+            for t in trees:
+                cache = args.numba_cache / hashlib.sha1(str(t).encode()).hexdigest()[:12]
+                res = _bench(t, args, cache)
+                for r in res["rounds"]:
+                    r = dict(r, pass_=k, two=r["serial_wall"] / r["parallel_2_wall"],
+                             one=r["serial_wall"] / r["parallel_1_wall"])
+                    rows[str(t)].append(r)
+                last = rows[str(t)][-len(res["rounds"]):]
+                print(f"pass {k} {t}: 2 threads / serial " + ", ".join(f"{r['two']:.2f}" for r in last)
+                      + "; 1 thread / serial " + ", ".join(f"{r['one']:.2f}" for r in last)
+                      + f"; load {min(r['load'] for r in last):.1f}-{max(r['load'] for r in last):.1f}", flush=True)
+    finally:
+        if competitor is not None:
+            competitor.kill()
+            competitor.wait()
+    print(f"N = {args.n}, layer {args.layer}, competitor: "
+          + (f"one busy process at nice {args.competitor_nice}" if args.competitor else "none"))
+    for t, rs in rows.items():
+        two = [r["two"] for r in rs]
+        one = [r["one"] for r in rs]
+        print(f"  {t}: 2 threads / serial {statistics.median(two):.2f} ({min(two):.2f}-{max(two):.2f}), "
+              f"1 thread / serial {statistics.median(one):.2f} ({min(one):.2f}-{max(one):.2f}), "
+              f"{len(rs)} rounds, load {min(r['load'] for r in rs):.1f}-{max(r['load'] for r in rs):.1f}")
+    if args.json is not None:
+        with open(args.json, "x") as fh:
+            json.dump(dict(date=time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), layer=args.layer,
+                           competitor=args.competitor, n=args.n, steps=args.steps, rows=rows), fh, indent=1)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -26,9 +26,22 @@ top, the natural frequencies are the roots in lambda = omega^2 of the boundary d
                                           reduced by the two bottom conditions)
 
 an entire function of lambda. For n = 0 only the thickness-shear family (U, T) exists for the
-strip (w = W sin(0) = 0): D = P[2, 0]. Elastic layers give real D(omega^2): roots are bracketed on a
+strip (w = W sin(0) = 0): D = P[2, 0]. For n > 0, D is not formed from P: the two columns of
+P[:, 0:2] (the solutions started with U or W at the free bottom) both grow like the layer's
+fastest exponential exp(k h), and their 2 x 2 minors cancel to ~ exp(k h) eps relative (a thick
+soft core at n ~ 90: 1e-8 of lambda, and the complex continuation stalls). The compound-matrix
+(exterior-algebra, Dunkin's delta-matrix) method propagates the minors themselves: the bivector
+Y = y_U ^ y_W of the two solutions obeys Y' = A^[2] Y with the additive compound
+
+    (A^[2])_(ij),(kl) = A_ik d_jl - A_il d_jk + A_jl d_ik - A_jk d_il      (pairs i < j, k < l)
+
+a 6 x 6 system whose solution exp(A^[2] h) is the second compound (the 2 x 2 minors) of exp(A h);
+Y(bottom) = e_U ^ e_W and D = Y_(T,S)(top), computed without the cancellation (each component
+carries its own growth exp((p + q) h), p, q the exponents of the layer).
+Elastic layers give real D(omega^2): roots are bracketed on a
 frequency scan and refined with ``brentq``; complex moduli are reached by continuation in the
-imaginary parts (0 -> 1 in steps), each step a secant iteration on complex lambda. The reported
+imaginary parts (0 -> 1 in steps, each a tangent predictor and a secant corrector on complex
+lambda, halved where a root would land near another). The reported
 quantities follow docs/design.md: frequency_hz = sqrt(Re lambda)/2pi, loss_factor = Im lambda/Re lambda.
 
 Example::
@@ -42,6 +55,7 @@ Example::
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass
 
@@ -164,13 +178,50 @@ def transfer_matrix(layers, k: float, lam, plane: str = "stress", imag_share: fl
     return P
 
 
+# the bivectors e_i ^ e_j (i < j) of the state (U, W, T, S), and the map A -> A^[2] as a tensor
+_PAIRS = ((0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3))
+_COMPOUND = np.zeros((6, 6, 4, 4))
+for _I, (_i, _j) in enumerate(_PAIRS):
+    for _J, (_k, _l) in enumerate(_PAIRS):
+        _COMPOUND[_I, _J, _i, _k] += _j == _l
+        _COMPOUND[_I, _J, _i, _l] -= _j == _k
+        _COMPOUND[_I, _J, _j, _l] += _i == _k
+        _COMPOUND[_I, _J, _j, _k] -= _i == _l
+
+
+def additive_compound(A: np.ndarray) -> np.ndarray:
+    """A^[2] of a stack of 4 x 4 matrices (..., 4, 4) -> (..., 6, 6), on the bivector basis
+    e_i ^ e_j, (i, j) in (01, 02, 03, 12, 13, 23): (A^[2])_(ij),(kl) = A_ik d_jl - A_il d_jk +
+    A_jl d_ik - A_jk d_il, the derivative of Y = y1 ^ y2 when y' = A y. exp(A^[2]) is the second
+    compound of exp(A): its (ij),(kl) entry the minor det exp(A)[[i, j]][:, [k, l]].
+
+    Example: ``additive_compound(np.eye(4))`` -> 2 * np.eye(6)."""
+    return np.einsum("IJab,...ab->...IJ", _COMPOUND, A)
+
+
+def boundary_bivector(layers, k: float, lam, plane: str = "stress", imag_share: float = 1.0) -> np.ndarray:
+    """Y(top) = P^(2) (e_U ^ e_W): the 2 x 2 minors of P[:, 0:2] (rows paired as ``_PAIRS``), shape
+    lam.shape + (6,), propagated layer by layer with exp(A_j^[2] h_j) (module docstring) for the
+    scaled state (U, W, T/G_ref, S/G_ref); its last component is D(lambda) for k > 0."""
+    lam = np.asarray(lam)
+    g_ref = _scale(layers)
+    Y = None
+    for layer in layers:
+        g = abs(layer.G)
+        step = _expm(additive_compound(_system(layer, k, lam, plane, g, imag_share) * layer.thickness))
+        d = np.array([1.0, 1.0, g / g_ref, g / g_ref])
+        d2 = np.array([d[i] * d[j] for i, j in _PAIRS])
+        step = step * d2[:, None] / d2[None, :]          # the compound of D E D^-1
+        Y = step[..., :, 0] if Y is None else np.einsum("...IJ,...J->...I", step, Y)
+    return Y
+
+
 def boundary_determinant(layers, k: float, lam, plane: str = "stress", imag_share: float = 1.0):
-    """D(lambda): det P[2:4, 0:2] (k > 0) or P[2, 0] (k = 0, thickness-shear); zero at the natural
-    frequencies lambda = omega^2."""
-    P = transfer_matrix(layers, k, lam, plane, imag_share)
+    """D(lambda): det P[2:4, 0:2] (k > 0, from the propagated minors ``boundary_bivector``) or
+    P[2, 0] (k = 0, thickness-shear); zero at the natural frequencies lambda = omega^2."""
     if k == 0:
-        return P[..., 2, 0]
-    return P[..., 2, 0] * P[..., 3, 1] - P[..., 2, 1] * P[..., 3, 0]
+        return transfer_matrix(layers, k, lam, plane, imag_share)[..., 2, 0]
+    return boundary_bivector(layers, k, lam, plane, imag_share)[..., 5]
 
 
 def _real_roots(layers, k, plane, omega_max, n_scan, refine=True):
@@ -220,27 +271,62 @@ def _secant(f, x0: np.ndarray, rtol: float = 1e-12, maxiter: int = 60) -> np.nda
     return x1
 
 
+def _tangent(layers, k, plane, lam, share, h=1e-6):
+    """d lambda / d share along the roots lam of D(lambda, share) (implicit function theorem,
+    -D_share / D_lambda, both by forward differences of relative step h)."""
+    D0 = boundary_determinant(layers, k, np.concatenate([lam, lam * (1 + h)]), plane, share)
+    Ds = (boundary_determinant(layers, k, lam, plane, share + h) - D0[: lam.size]) / h
+    Dl = (D0[lam.size:] - D0[: lam.size]) / (lam * h)
+    return -Ds / Dl
+
+
 def _continue_complex(layers, k, plane, lam0, steps):
     """Follow roots lam0 (array) of one wavenumber from the elastic layers (imag_share 0) to the
-    complex ones (imag_share 1), linear extrapolation in the share between steps."""
+    complex ones (imag_share 1): at least ``steps`` steps, each a tangent predictor and a stacked
+    secant corrector. A step is kept when every corrector moved its root by less than a third of
+    the predicted move (plus 1e-9 |lambda|) and a quarter of the distance to the nearest other
+    root: else it is halved (a dense spectrum of core modes, 4 % apart where eta_c moves them by
+    4 % a step, made fixed steps land on a neighbour's root)."""
     lam = np.asarray(lam0, dtype=complex)
-    previous = None
-    for s in np.linspace(0.0, 1.0, steps + 1)[1:]:
-        guess = lam if previous is None else 2 * lam - previous
-        f = lambda x: boundary_determinant(layers, k, x, plane, s)  # noqa: E731
-        previous, lam = lam, _secant(f, guess)
+    share, ds = 0.0, 1.0 / steps
+    while share < 1.0:
+        ds = min(ds, 1.0 - share)
+        guess = lam + ds * _tangent(layers, k, plane, lam, share)
+        f = lambda x: boundary_determinant(layers, k, x, plane, share + ds)  # noqa: E731
+        try:
+            new = _secant(f, guess)
+        except RuntimeError:
+            new = None
+        if new is not None:
+            gap = np.abs(guess[:, None] - guess[None, :]) + np.diag(np.full(lam.size, np.inf))
+            moved = np.abs(new - guess)
+            if np.all((moved <= np.abs(guess - lam) / 3 + 1e-9 * np.abs(lam)) & (moved <= gap.min(axis=1) / 4)):
+                share, lam = share + ds, new
+                ds = min(2 * ds, 1.0 / steps)
+                continue
+        ds /= 2
+        if ds < 1e-3 / steps:
+            if new is None:
+                new = _secant(f, guess)        # raises with the root that did not converge
+            j = int(np.argmax(np.abs(new - guess)))
+            raise RuntimeError(f"strip_modes: the continuation of the root near lambda = {lam[j]:.6g} to the complex "
+                               f"moduli stalled at share {share:.4g} of their imaginary parts")
     return lam
 
 
 def strip_modes(layers, length: float, plane: str = "stress", *, n_modes: int | None = None,
-                f_max: float | None = None, n_scan: int = 1500, steps: int = 8) -> list[StripMode]:
+                f_max: float | None = None, n_scan: int = 1500, steps: int = 8,
+                wavenumbers=None) -> list[StripMode]:
     """Natural modes of the simply supported layered strip (module docstring), sorted by frequency.
 
     ``layers`` bottom first (``Layer``); ``length`` L (m); ``plane`` "stress" or "strain"; either
     ``n_modes`` (the lowest ones over every wavenumber, rigid axial translation left out) or
     ``f_max`` (Hz, every mode below it). ``n_scan`` frequency samples per wavenumber bracket the
     elastic roots (a root pair closer than the sample spacing would be missed: raise it for
-    strongly veering branches); ``steps`` continuation steps from the elastic to the complex moduli.
+    strongly veering branches); ``steps`` continuation steps (at least) from the elastic to the complex moduli;
+    ``wavenumbers`` (with ``f_max``): only the modes of these n (k = n pi/L), e.g. ``range(1, 5)``
+    for flexural modes 1-4 (the roots of one n are found and continued together, apart from the
+    other n: the modes of an n do not depend on which others are asked).
 
     Example: ``strip_modes([Layer.from_E(0.01, E=70e9, nu=0.3, density=2700)], 1.0, n_modes=2)``:
     flexural n = 1 and n = 2 of a thin aluminium strip (Euler–Bernoulli within (k h)^2).
@@ -249,21 +335,21 @@ def strip_modes(layers, length: float, plane: str = "stress", *, n_modes: int | 
         raise ValueError("give n_modes or f_max (not both)")
     if plane not in PLANES:
         raise ValueError(f"plane must be one of {', '.join(PLANES)} (got {plane!r})")
+    if wavenumbers is not None and f_max is None:
+        raise ValueError("wavenumbers needs f_max (n_modes counts the modes of every n)")
     complex_layers = any(np.imag(layer.G) != 0 for layer in layers)
     if f_max is None:
         omega_max = _first_omegas(layers, length, plane, n_modes)
     else:
         omega_max = 2 * math.pi * f_max
     found = []
-    n = 0
-    while True:
+    for n in (itertools.count() if wavenumbers is None else sorted({int(n) for n in wavenumbers})):
         k = n * math.pi / length
         roots = _real_roots(layers, k, plane, omega_max, n_scan)
-        if roots.size == 0 and n > 0:
+        if roots.size == 0 and n > 0 and wavenumbers is None:
             break
         for branch, omega in enumerate(roots):
             found.append((n, branch, omega))
-        n += 1
     found.sort(key=lambda t: t[2])
     if n_modes is not None:
         found = found[:n_modes]

@@ -67,7 +67,7 @@ def beam1d_errors(layers: list[Layer], length: float, n_flexural: int = 4, plane
     if len(bending) < n_flexural:
         raise ValueError(f"n_flexural = {n_flexural}: beam1d found only {len(bending)} bending modes")
     # every exact mode up to twice the 1D mode n (the exact flexural modes lie below or near the 1D ones)
-    exact = strip_modes(layers, length, plane, f_max=2 * bending[-1][0])
+    exact = strip_modes(layers, length, plane, f_max=2 * bending[-1][0], wavenumbers=range(1, n_flexural + 1))
     flexural = {m.n: (m.frequency_hz, m.loss_factor) for m in exact if m.branch == 0 and m.n > 0}
     ref = [flexural[n] for n in range(1, n_flexural + 1)]
     df = np.array([b[0] / r[0] - 1 for b, r in zip(bending, ref)])

@@ -120,3 +120,37 @@ def test_thick_soft_core_reproduces_the_issue_numbers():
     assert err.loss_factor[2] == pytest.approx(-0.337, abs=0.01)
     assert err.frequency[3] == pytest.approx(0.113, abs=0.005)
     assert err.exact[3][1] / err.beam1d[3][1] == pytest.approx(3.73, abs=0.05)
+
+
+def test_additive_compound_propagates_the_two_by_two_minors():
+    """exp(A^[2]) is the second compound of exp(A) (Cauchy–Binet): its (ij),(kl) entry is the minor
+    of rows i, j and columns k, l of scipy's expm(A), for a random A with entries of either sign."""
+    import itertools
+
+    import scipy.linalg
+
+    from beamdamp.plane2d.exact import _expm, additive_compound
+
+    A = np.random.default_rng(3).normal(size=(4, 4)) * 1.5
+    E4 = scipy.linalg.expm(A)
+    pairs = list(itertools.combinations(range(4), 2))
+    minors = np.array([[np.linalg.det(E4[np.ix_(r, c)]) for c in pairs] for r in pairs])
+    assert np.allclose(_expm(additive_compound(A)), minors, rtol=1e-12, atol=1e-12 * np.abs(minors).max())
+
+
+def test_thick_soft_core_at_high_wavenumber_keeps_its_roots():
+    """Faces 2 mm, core 20 mm of G_c = 1e-6 E_f (the validity map's h_c/L = 0.1, h_f/L = 0.01
+    corner) at k = 88 pi/0.2 (k h_c = 27.6; here the n = 1 mode of a strip 0.2/88 m long): the
+    transfer matrix's two columns both grow as exp(k h_c) and their minor lost ~1e12 of its
+    digits, so the complex roots stalled (RuntimeError before the compound-matrix propagation);
+    and the core modes there are 2-4 % apart, so fixed continuation steps of 4 % in eta landed on
+    a neighbour (n = 1, branch 0 at 2680 Hz instead of 1854 Hz). Oracle: the faces hardly move
+    in these core modes, so every modulus scaling by (1 + i eta_c) scales lambda by it too."""
+    face = Layer.from_E(2e-3, E=70e9, nu=0.33, density=2700)
+    G = 70e3
+    elastic = strip_modes([face, Layer(20e-3, G, 0.3, 1000.0), face], 0.2 / 88, "stress", f_max=2000)
+    damped = strip_modes([face, Layer(20e-3, G * (1 + 0.3j), 0.3, 1000.0), face], 0.2 / 88, "stress", f_max=2000)
+    assert [(m.n, m.branch) for m in damped] == [(m.n, m.branch) for m in elastic]
+    assert sum(m.n == 1 for m in damped) == 3 and elastic[9].n == 1 and elastic[9].frequency_hz == pytest.approx(1854.0, abs=0.1)
+    for a, b in zip(elastic, damped):
+        assert b.eigenvalue == pytest.approx(a.eigenvalue * (1 + 0.3j), rel=1e-5)      # measured 1.0e-7

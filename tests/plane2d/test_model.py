@@ -189,3 +189,40 @@ def test_cell_fields_of_uniform_strains_match_hookes_law(plane):
     assert shear["stress"][:, 2] == pytest.approx(np.full(model.mesh.nelements, G * gamma), rel=1e-10)
     assert shear["dissipation_density"] == pytest.approx(np.full(model.mesh.nelements, math.pi * G.imag * gamma**2),
                                                          rel=1e-10)
+
+
+def test_thick_soft_core_with_stiff_faces_matches_the_exact_strip():
+    """The validity map's h_c/L = 0.1, G_c/E_f = 1e-6, h_f/L = 0.01 point (faces 2 mm, core 20 mm of
+    70 kPa (1 + 0.3i), nu_c = 0.3): the map point converges (it scanned every wavenumber below twice
+    beam1d's 4th mode and stalled at n ~ 88, tests/plane2d/test_exact.py; now n = 1-4), and the
+    strip's eight lowest modes (the
+    flexural n = 1 at 70 Hz, thickness shear, core modes from 208 Hz on) are the 2D model's, f within
+    0.5 % and eta within 2 % (measured at 40 x (2, 6, 2): 2.1e-4 and 4.6e-4)."""
+    from beamdamp.plane2d.validity import map_point
+
+    face = Layer.from_E(2e-3, E=70e9, nu=0.33, density=2700)
+    layers = [face, core(20e-3, G=70e3 * (1 + 0.3j), nu=0.3), face]
+    exact = strip_modes(layers, 0.2, "stress", n_modes=8)
+    modes = solve_modes(Plane2D(length=0.2, width=0.01, layers=layers, support="simply-supported",
+                                n_elements=40, layer_elements=(2, 6, 2)), 8)
+    assert modes.frequency_hz == pytest.approx([m.frequency_hz for m in exact], rel=5e-3)
+    assert modes.loss_factor == pytest.approx([m.loss_factor for m in exact], rel=2e-2)
+    point = map_point(0.1, 1e-6, 0.3, 0.01)
+    flexural = [(m.frequency_hz, m.loss_factor) for m in sorted(exact, key=lambda m: m.n) if m.branch == 0 and m.n > 0]
+    assert np.ravel(point.exact) == pytest.approx(np.ravel(flexural), rel=1e-9)
+
+
+@pytest.mark.slow
+def test_thick_soft_core_at_high_wavenumber_matches_the_exact_strip():
+    """The same sandwich at k = 88 pi/0.2 (k h_c = 27.6, where the exact strip's transfer-matrix minor
+    lost ~1e12 of its digits), as the n = 1 modes of a strip 0.2/88 m long: its 13 modes below 2 kHz
+    (thickness shear n = 0 and the core modes n = 1) against the 2D model at 8 x (2, 30, 2), f within
+    0.5 % and eta within 2 % (measured 5.4e-4, 1.6e-7; ~40 s)."""
+    face = Layer.from_E(2e-3, E=70e9, nu=0.33, density=2700)
+    layers = [face, core(20e-3, G=70e3 * (1 + 0.3j), nu=0.3), face]
+    exact = strip_modes(layers, 0.2 / 88, "stress", f_max=2000)
+    assert len(exact) == 13 and sum(m.n == 1 for m in exact) == 3
+    modes = solve_modes(Plane2D(length=0.2 / 88, width=0.01, layers=layers, support="simply-supported",
+                                n_elements=8, layer_elements=(2, 30, 2)), len(exact))
+    assert modes.frequency_hz == pytest.approx([m.frequency_hz for m in exact], rel=5e-3)
+    assert modes.loss_factor == pytest.approx([m.loss_factor for m in exact], rel=2e-2)

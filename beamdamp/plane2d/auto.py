@@ -61,6 +61,27 @@ def _map_parameters(scene) -> tuple[dict, list[str]]:
     return params, warnings
 
 
+def _expected_error(scene, mode: int | None = None) -> tuple[dict, dict, list[str]]:
+    """beam1d's expected errors from the validity map at ``scene``'s sandwich (``_map_parameters``)
+    and flexural ``mode`` (None: the map's highest): (parameters, ``ValidityMap.expected`` plus
+    ``mode`` and ``settings``, warnings: the map's caveats on this scene, then one line when it lies
+    outside the map). Which error decides (loss factor or frequency) is the caller's."""
+    from beamdamp.plane2d.validity import load_map
+
+    params, warnings = _map_parameters(scene)
+    vmap = load_map()
+    mode = vmap.n_modes if mode is None else mode
+    expected = vmap.expected(params["h_c/L"], params["G_c/E_f"], params["nu_c"], params["h_f/L"], mode)
+    expected.update(mode=mode, settings=vmap.settings, runs=vmap.provenance.get("runs", []))
+    if expected["outside"]:
+        warnings.append(_outside(expected) + ": the expected error of beam1d is the map's nearest value, an estimate")
+    return params, expected, warnings
+
+
+def _outside(expected: dict) -> str:
+    return "the scene lies outside the validity map (" + "; ".join(expected["outside"]) + ")"
+
+
 def _mode_number(scene) -> tuple[int, str]:
     """The highest flexural mode number the analysis covers, and how it was counted."""
     a = scene.analysis
@@ -107,8 +128,6 @@ def _plane2d_refusal(scene) -> str | None:
 
 def choose_kind(scene):
     """(resolved scene, model_choice record, warnings) for a ``kind = "auto"`` scene (module docstring)."""
-    from beamdamp.plane2d.validity import load_map
-
     m = scene.model
     tol = m["eta_tolerance"]
     record = {"requested": "auto", "eta_tolerance": tol}
@@ -118,10 +137,8 @@ def choose_kind(scene):
                                               "beam1d (fidelity = \"auto\" lets the validity map choose)",
                       expected_error=None)
         return _resolved(scene, "beam1d", beam1d_extra), record, []
-    params, warnings = _map_parameters(scene)
-    vmap = load_map()
     mode, counted = _mode_number(scene)
-    expected = vmap.expected(params["h_c/L"], params["G_c/E_f"], params["nu_c"], params["h_f/L"], mode)
+    params, expected, warnings = _expected_error(scene, mode)
     elastic = params["eta_c"] == 0
     decisive = "frequency" if elastic else "loss_factor"
     error = expected[decisive]
@@ -134,12 +151,9 @@ def choose_kind(scene):
                    + (f"nu_c = {params['nu_c']:.3g}" if params["nu_c"] is not None else
                       "nu_c not given (the largest over the map's nu_c)")
                    + f", h_f/L = {params['h_f/L']:.3g}, flexural mode {mode} (the error of the kinematics, "
-                   f"whatever the support; measured at eta_c = {vmap.settings['eta_c']:g})"),
-        "map": {"file": "beamdamp/plane2d/validity_map.json", "runs": vmap.provenance.get("runs", [])},
+                   f"whatever the support; measured at eta_c = {expected['settings']['eta_c']:g})"),
+        "map": {"file": "beamdamp/plane2d/validity_map.json", "runs": expected["runs"]},
     }
-    if expected["outside"]:
-        warnings.append("the scene lies outside the validity map (" + "; ".join(expected["outside"])
-                        + "): the expected error of beam1d is the map's nearest value, an estimate")
     what = "frequency" if elastic else "loss factor"
     need_2d = error > tol
     summary = (f"beam1d's expected {what} error at flexural mode {mode} is {error:.2%} "
@@ -171,28 +185,20 @@ def beam1d_kinematics_warnings(scene) -> list[str]:
     has no Poisson's ratio is read at the map's worst nu_c.
 
     Example: ``beam1d_kinematics_warnings(load_scene("examples/plane2d_thick_core.toml"))``."""
-    from beamdamp.plane2d.validity import load_map
-
-    params, _ = _map_parameters(scene)
-    vmap = load_map()
     elastic = scene.core.model == "elastic"
+    decisive = "frequency" if elastic else "loss_factor"
     what = "frequency" if elastic else "loss factor"
-
-    def error_at(mode):
-        expected = vmap.expected(params["h_c/L"], params["G_c/E_f"], params["nu_c"], params["h_f/L"], mode)
-        return expected["frequency" if elastic else "loss_factor"], expected
-
     # the errors grow with the mode number: where the map's highest mode holds, every mode does, and
     # the modes an frf covers need not be counted (a beam1d eigen-solve)
-    if error_at(vmap.n_modes)[0] <= DEFAULT_ETA_TOLERANCE:
+    if _expected_error(scene)[1][decisive] <= DEFAULT_ETA_TOLERANCE:
         return []
     mode, counted = _mode_number(scene)
-    error, expected = error_at(mode)
+    params, expected, _ = _expected_error(scene, mode)
+    error = expected[decisive]
     if error <= DEFAULT_ETA_TOLERANCE:
         return []
     where = (f"h_c/L = {params['h_c/L']:.3g}, G_c/E_f = {params['G_c/E_f']:.3g}, flexural mode {mode} ({counted})"
-             + ("; the scene lies outside the map, " + "; ".join(expected["outside"]) + ": its nearest value"
-                if expected["outside"] else ""))
+             + (f"; {_outside(expected)}: its nearest value" if expected["outside"] else ""))
     return [f"model beam1d past its kinematics: the validity map expects a {what} error of {error:.1%} "
             f"(> {DEFAULT_ETA_TOLERANCE:.0%}) at {where}; model.kind = \"plane2d\" (or \"auto\") models the "
             "core's thickness motion (docs/plane2d.md, validity map)"]

@@ -456,6 +456,28 @@ def default_solver(M, C, tangent, c_m: float, c_c: float, c_k: float):
     return lambda rhs: sla.lu_solve(lu, rhs)
 
 
+def _converged(rnorm, r, scale, floor, it, du, energy0, control) -> bool:
+    """The Newton stopping test of both Python loops: the residual norm ``rnorm`` below the round-off
+    floor (``_ROUNDOFF`` scale + ``floor``: no iteration can improve it), or below rtol scale with the
+    energy test |du . r| <= etol |du_1 . r_1| of the last correction du (before the first correction,
+    it = 1, the residual alone decides)."""
+    if rnorm <= _ROUNDOFF * scale + floor:
+        return True
+    return rnorm <= control["rtol"] * scale and (it == 1 or abs(du @ r) <= control["etol"] * energy0)
+
+
+def _correction(r, rnorm, r_prev, it, solve, energy0, control, factorise):
+    """The Newton correction du = J^-1 r of both Python loops: ``factorise()`` (a new solve) at the
+    first iteration and whenever the residual fell by less than the factor ``reuse_rate``, else the
+    kept ``solve``; ``energy0`` = |du_1 . r_1| of the first correction. Returns (solve, du, energy0)."""
+    if it == 1 or rnorm > control["reuse_rate"] * r_prev:
+        solve = factorise()
+    du = solve(r)
+    if energy0 is None:
+        energy0 = abs(du @ r)
+    return solve, du, energy0
+
+
 def _Cv_of(C, v):
     return np.zeros_like(v) if C is None else C @ v
 
@@ -489,6 +511,7 @@ class PythonStep:
         u_pred = u_n + dt * v_n
         delta = np.zeros_like(u_n)
         energy0 = None
+        solve = du = r_prev = None
         # the scale of the forces: the load and the last step's internal force (|M a| and |f_int|
         # of the converged step are within 2x of these; the predictor's own f_int is not a good
         # scale: stiff high modes in dt v_n inflate it)
@@ -506,16 +529,11 @@ class PythonStep:
             rnorm = _norm(r)
             if not math.isfinite(rnorm):          # NaN or inf anywhere in r
                 return None
-            if rnorm <= _ROUNDOFF * scale + floor:
+            if _converged(rnorm, r, scale, floor, it, du, energy0, control):
                 return u, v, a, f_int, trial, it - 1
-            if rnorm <= control["rtol"] * scale and (it == 1 or abs(du @ r) <= control["etol"] * energy0):
-                return u, v, a, f_int, trial, it - 1
-            if it == 1 or rnorm > control["reuse_rate"] * r_prev:
-                solve = s.solver(M, C, tangent, c_m, c_c, 0.5)
+            solve, du, energy0 = _correction(r, rnorm, r_prev, it, solve, energy0, control,
+                                             lambda: s.solver(M, C, tangent, c_m, c_c, 0.5))
             r_prev = rnorm
-            du = solve(r)
-            if energy0 is None:
-                energy0 = abs(du @ r)
             delta = delta + du
         return None
 
@@ -536,6 +554,7 @@ class PythonStep:
         # unknown: c_m (u - u_n - dt v_n) would lose digits to cancellation.
         step_u = dt * v_n
         energy0 = None
+        solve = du = r_prev = None
         inertia_floor = None
         for it in range(1, control["max_iter"] + 1):
             u = u_n + step_u
@@ -554,18 +573,11 @@ class PythonStep:
                 if s.roundoff is not None:
                     inertia_floor += s.roundoff(u)
             rnorm = _norm(r)
-            # below the round-off floor no iteration can improve the residual any further
-            if rnorm <= _ROUNDOFF * scale + inertia_floor:
+            if _converged(rnorm, r, scale, inertia_floor, it, du, energy0, control):
                 return u, v, a, f_int, trial, it - 1
-            # the energy test needs a correction; before the first one the residual alone decides
-            if rnorm <= control["rtol"] * scale and (it == 1 or abs(du @ r) <= control["etol"] * energy0):
-                return u, v, a, f_int, trial, it - 1
-            if it == 1 or rnorm > control["reuse_rate"] * r_prev:
-                solve = s.solver(M, C, tangent, c_m, c_c, c_k)
+            solve, du, energy0 = _correction(r, rnorm, r_prev, it, solve, energy0, control,
+                                             lambda: s.solver(M, C, tangent, c_m, c_c, c_k))
             r_prev = rnorm
-            du = solve(r)
-            if energy0 is None:
-                energy0 = abs(du @ r)
             step_u = step_u + du
         return None
 

@@ -32,7 +32,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-__all__ = ["contract", "deviator_plane_strain", "dahl_tensor_increment", "equivalent_increment", "TensorIncrement"]
+__all__ = ["contract", "deviator", "deviator_plane_strain", "dahl_tensor_increment", "dahl_tensor_increment_pressure",
+           "equivalent_increment", "TensorIncrement", "PressureIncrement"]
 
 # below this a the series of phi1 and g replace their closed forms (cancellation in 1 - exp(-a))
 _SERIES_A = 1e-4
@@ -44,6 +45,17 @@ _W = np.array([1.0, 1.0, 1.0, 2.0])      # A : B = sum_k W_k A_k B_k
 def contract(A: np.ndarray, B: np.ndarray) -> np.ndarray:
     """A : B of symmetric tensors stored as (..., 4) = (xx, yy, zz, xz). Example: ``contract(s, s)``."""
     return A[..., 0] * B[..., 0] + A[..., 1] * B[..., 1] + A[..., 2] * B[..., 2] + 2.0 * A[..., 3] * B[..., 3]
+
+
+def deviator(e_xx, e_yy, e_zz, gamma_xz) -> tuple[np.ndarray, np.ndarray]:
+    """(tr eps, deviator (..., 4)) of eps = diag(e_xx, e_yy, e_zz) + gamma_xz/2 (xz, yx symmetric);
+    gamma_xz is the engineering shear strain, the deviator's xz entry is gamma_xz / 2.
+    Example: ``deviator(1e-4, 0, 0, 0)`` -> (1e-4, [2/3, -1/3, -1/3, 0] * 1e-4)."""
+    e_xx, e_yy, e_zz, gamma_xz = np.broadcast_arrays(*(np.asarray(x, dtype=float) for x in (e_xx, e_yy, e_zz,
+                                                                                            gamma_xz)))
+    tr = e_xx + e_yy + e_zz
+    m = tr / 3.0
+    return tr, np.stack([e_xx - m, e_yy - m, e_zz - m, 0.5 * gamma_xz], axis=-1)
 
 
 def deviator_plane_strain(e_xx, e_zz, gamma_xz) -> tuple[np.ndarray, np.ndarray]:
@@ -129,3 +141,83 @@ def dahl_tensor_increment(s0: np.ndarray, de: np.ndarray, G_D: float, c: float) 
         mean = (np.where(moving, 0.0, G_D), np.zeros_like(de), q)
         end = (zero, np.zeros_like(de), q)
     return TensorIncrement(s1, s_mean, diss, mean, end)
+
+
+class PressureIncrement(NamedTuple):
+    """``dahl_tensor_increment_pressure``'s result: ``s1``, ``s_mean`` (..., 4) (Pa), ``dissipation``
+    (J/m^3) and the derivatives of s_mean and s1 with respect to the increment's end point, each as
+    (alpha (...,), b (..., 4), q (..., 4), b_p (..., 4)):
+    d s = alpha d(de) + b (q . d(de)) + b_p d p1, with q . d(de) = d(Delta gamma_eq) (plain dot over
+    the 4 stored components) and p1 the end mean stress (Pa)."""
+
+    s1: np.ndarray
+    s_mean: np.ndarray
+    dissipation: np.ndarray
+    mean_tangent: tuple
+    end_tangent: tuple
+
+
+def dahl_tensor_increment_pressure(s0: np.ndarray, de: np.ndarray, G_D: float, mu_D: float, p0, p1,
+                                   substeps: int = 1) -> PressureIncrement:
+    """The tensor Dahl element (n_D = 1) over the straight deviatoric increment ``de`` (..., 4) from
+    ``s0`` (..., 4) (Pa) while the mean stress moves linearly from ``p0`` to ``p1`` (Pa, compression
+    positive; friction limit c = mu_D max(p, 0)): ``substeps`` equal substeps, each the exact
+    straight-path update (``dahl_tensor_increment``) at the friction limit of its midpoint,
+
+        c_k = mu_D max(p0 + (k - 1/2)/m (p1 - p0), 0),   k = 1..m,
+
+    the scheme of ``constitutive.integrate``'s prescribed-pressure point (second order in the step,
+    the same numbers in simple shear). s_mean is the mean of the substeps' exact means, so that
+    s_mean : de = Delta psi_D + D exactly, psi_D = s_D : s_D / (4 G_D); D >= 0 is the sum of the
+    substeps' dissipations (a substep at c_k = 0 releases the stored energy). The tangents are the
+    exact derivatives of this discrete map (forward through the substeps), including b_p, the
+    derivative with respect to p1 (zero wherever c_k = 0). At p0 = p1 = P and one substep this is
+    ``dahl_tensor_increment`` at c = mu_D P.
+
+    Example: ``dahl_tensor_increment_pressure(np.zeros(4), np.array([0, 0, 0, 5e-5]), 39.4e6, 0.14,
+    3e4, 2.5e4, 4).s1[3]``.
+    """
+    s0, de = np.asarray(s0, dtype=float), np.asarray(de, dtype=float)
+    p0, p1 = np.broadcast_arrays(np.asarray(p0, dtype=float), np.asarray(p1, dtype=float))
+    m = int(substeps)
+    if m < 1:
+        raise ValueError(f"substeps must be >= 1 (got {substeps})")
+    dg = equivalent_increment(de)
+    moving = dg > 0.0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        q = np.where(moving[..., None], 2.0 * de * _W / np.where(moving, dg, 1.0)[..., None], 0.0)
+    dem = de / m
+    shape = dg.shape
+    s = np.array(np.broadcast_to(s0, shape + (4,)), dtype=float)
+    A, Bg, Bp = np.zeros(shape), np.zeros(shape + (4,)), np.zeros(shape + (4,))
+    mA, mBg, mBp, acc = np.zeros(shape), np.zeros(shape + (4,)), np.zeros(shape + (4,)), np.zeros(shape + (4,))
+    for k in range(m):
+        th = (k + 0.5) / m
+        c = mu_D * np.maximum(p0 + th * (p1 - p0), 0.0)
+        live = c > 0.0
+        safe_c = np.where(live, c, 1.0)
+        # a = G_D (dg / m) / c; its derivatives in dg and p1 (0 where the limit vanishes or clips)
+        a = np.where(moving, np.where(live, G_D * dg / (m * safe_c), np.inf), 0.0)
+        finite = np.isfinite(a)
+        a_f = np.where(finite, a, 0.0)
+        da_dg = np.where(live, G_D / (m * safe_c), 0.0)
+        da_dp = np.where(live & (p0 + th * (p1 - p0) > 0.0), -a_f * th * mu_D / safe_c, 0.0)
+        ea, phi1, g = _phi(a)
+        d1, dgd = _dphi(a_f, np.where(finite, ea, 1.0))
+        d1, dgd = np.where(finite, d1, 0.0), np.where(finite, dgd, 0.0)
+        # s_k = ea s + 2 G_D phi1 dem,  mean_k = phi1 s + 2 G_D g dem (dahl_tensor_increment's formulas)
+        v_end = -ea[..., None] * s + (2.0 * G_D * d1)[..., None] * dem
+        v_mean = d1[..., None] * s + (2.0 * G_D * dgd)[..., None] * dem
+        mean_k = phi1[..., None] * s + (2.0 * G_D * g)[..., None] * dem
+        acc += mean_k / m
+        mA += (phi1 * A + 2.0 * G_D * g / m) / m
+        mBg += (phi1[..., None] * Bg + v_mean * da_dg[..., None]) / m
+        mBp += (phi1[..., None] * Bp + v_mean * da_dp[..., None]) / m
+        A = ea * A + 2.0 * G_D * phi1 / m
+        Bg = ea[..., None] * Bg + v_end * da_dg[..., None]
+        Bp = ea[..., None] * Bp + v_end * da_dp[..., None]
+        s = ea[..., None] * s + (2.0 * G_D * phi1)[..., None] * dem
+        # a released substep (c = 0) at rest keeps s (dahl_tensor_increment's convention)
+    dpsi = (contract(s, s) - contract(s0, s0)) / (4.0 * G_D)
+    diss = contract(acc, de) - dpsi
+    return PressureIncrement(s, acc, diss, (mA, mBg, q, mBp), (A, Bg, q, Bp))

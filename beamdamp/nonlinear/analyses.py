@@ -265,15 +265,16 @@ def nonlinear_frf(scene, beam, outdir: Path) -> dict:
 
     if beam.model_kind == "plane2d":     # its own core: the continuum law at the core points
         from beamdamp.plane2d.granular import granular_core
+        from beamdamp.plane2d.transient import plane2d_core
 
-        if p.get("transient_check"):
-            raise ValueError("analysis.transient_check: model.kind = \"plane2d\" has no transient check of a "
-                             "granular core's FRF yet; use beam1d for it")
         core = granular_core(scene, beam)
         harmonic_response = core.harmonic_response
+        # the time-domain core of the checks (beamdamp.plane2d.transient; its refusals name the key)
+        time_core = (lambda: plane2d_core(scene, beam)) if p.get("transient_check") else None
     else:
         core = CoreBeam(beam, law)
         harmonic_response = lambda *args: equivalent_linear_frf(core, *args)       # noqa: E731
+        time_core = lambda: core       # noqa: E731
     f = frequency_grid(p)
     x_f = p["force_at"] if p["force_at"] is not None else beam.reference_point
     x_out = p["response_at"] if p["response_at"] is not None else [beam.reference_point]
@@ -292,9 +293,10 @@ def nonlinear_frf(scene, beam, outdir: Path) -> dict:
     if p.get("transient_check"):
         from beamdamp.nonlinear.transient import forced_response
 
+        stepped = time_core()
         for fc in p["transient_check"]:
-            tr = forced_response(core, load, out_op, F, fc, periods=p["transient_periods"])
-            Hel, _, _ = equivalent_linear_frf(core, [fc], load, out_op, F)
+            tr = forced_response(stepped, load, out_op, F, fc, periods=p["transient_periods"])
+            Hel, _, _ = harmonic_response([fc], load, out_op, F)
             a_el = abs(Hel[0, 0]) * F
             check.append({"frequency_hz": fc, "amplitude_transient": tr["amplitude"],
                           "amplitude_equivalent_linear": a_el,

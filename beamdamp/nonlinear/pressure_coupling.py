@@ -130,8 +130,9 @@ def from_scene(scene):
 def refuse(scene, analysis: str) -> None:
     """One line naming the key when a pressure-coupled core meets an analysis that has no coupling."""
     if scene.model.get("pressure_coupling"):
+        extra = (", or model.kind = \"plane2d\", whose transient couples it" if analysis == "transient" else "")
         raise ValueError("model.pressure_coupling: the pressure coupling is in the modal analysis with "
-                         f"amplitudes (equivalent-linear) only; {analysis}: not yet (set it to false)")
+                         f"amplitudes (equivalent-linear) only; {analysis}: not yet (set it to false{extra})")
 
 
 UNCOUPLED = {"enabled": False, "model": "friction limit mu_D P at the constant confining pressure P (uncoupled)"}

@@ -285,7 +285,7 @@ def forced_response(core, load, out_op, force: float, f_hz: float, periods: int 
         ramp = 0.5 * (1.0 - math.cos(math.pi * t / T_ramp)) if t < T_ramp else 1.0
         return load * (force * ramp * math.sin(W * t))
 
-    n = core.beam.n
+    n = load.size                   # the free dofs (beam1d's CoreBeam or plane2d's Plane2DCore)
     res = simulate(core, np.zeros(n), np.zeros(n), f, 1.0 / (steps_per_period * f_hz),
                    periods * steps_per_period, theta=theta, probes=out_op)
     t, w = res["t"], res["w"][:, 0]
@@ -492,14 +492,15 @@ def run_transient(scene, beam, outdir: Path) -> dict:
 
     from beamdamp.nonlinear.pressure_coupling import refuse
 
-    refuse(scene, "transient")
+    plane2d = beam.model_kind == "plane2d"
+    if not plane2d:         # plane2d couples the pressure at its core points (beamdamp.plane2d.transient)
+        refuse(scene, "transient")
     p = scene.analysis
     exc = check_excitation(p["excitation"])
     law = scene.core.law
     if not hasattr(law, "update"):
         raise ValueError(f"materials.{scene.layers['core'].material}: the core law has no time-domain "
                          "update; a transient needs a dahl, file, granular or elastic core")
-    plane2d = beam.model_kind == "plane2d"
     if plane2d:             # the 2D section: sparse matrices, Python Newton loops (beamdamp.plane2d.transient)
         from beamdamp.plane2d.transient import plane2d_core
 
@@ -553,6 +554,9 @@ def run_transient(scene, beam, outdir: Path) -> dict:
                else f"beamdamp.run(scene, {str(outdir)!r}, resume=True)")
         raise Interrupted(f"{stop}; resume with {how}", stop.step, stop.checkpoint) from None
     summary = run_summary(scene, beam, res, exc, what, dt, f_exc, point, x_out)
+    if plane2d:
+        summary["pressure_coupling"], more = core.transient_summary(res["newmark"].state)
+        warnings += more
     if exc["kind"] == "initial-deflection":
         warnings += beam.deflection_warnings([exc["amplitude"]])
     elif exc["kind"] == "initial-velocity":        # deflection amplitude ~ v / omega

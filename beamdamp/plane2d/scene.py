@@ -14,9 +14,10 @@ K_EMT by default) for the modes, nu = (3K - 2G_T)/2(3K + G_T), and with ``analys
 the equivalent-linear curves of ``beamdamp.plane2d.granular`` (``pressure_coupling`` = false: p =
 P0 at every point). Analyses: ``modal``, ``frf`` (a direct complex solve per frequency; a
 granular core's at the force ``analysis.force``, equivalent-linear:
-``GranularCore2D.harmonic_response``) and ``transient`` for elastic and granular cores
-(``beamdamp.plane2d.transient``). Refused in one line: another core law, another analysis,
-a granular FRF's ``transient_check``, and the beam1d-only modal option ``mse``.
+``GranularCore2D.harmonic_response``, with ``transient_check`` on the time-domain core) and
+``transient`` for elastic and granular cores (``beamdamp.plane2d.transient``, either plane, with or
+without ``pressure_coupling``). Refused in one line: another core law, another analysis, and the
+beam1d-only modal option ``mse``.
 
 Example (TOML)::
 

@@ -15,15 +15,25 @@ apply to the 2D mesh. Two cores:
       sigma = K tr(eps) I + 2 G_E e + s_D,   psi = K tr(eps)^2/2 + G_E e:e + s_D:s_D/(4 G_D)
 
   (stress increments about the prestressed state -P0 I, whose work is not booked; friction limit
-  c = mu_D P0, no pressure coupling). In simple shear it is the 1D law exactly. The energy-consistent
+  c = mu_D P0). In simple shear it is the 1D law exactly. The energy-consistent
   scheme takes the exact mean stress over the step (linear parts at the mid-step strain, s_D,mean),
   so du . f_mean = Delta psi + D at every point. The Newton matrix takes at each point the exact
   derivative of that mean (bulk K, G_E, and the Dahl element's isotropic plus rank-one term;
   not symmetric), assembled as B^T diag(w D_q) B; SuperLU with pivoting.
+- **pressure-coupled granular** (``pressure_coupling = true``, plane strain): the friction limit is
+  c = mu_D max(p, 0) at the point's own mean stress p = P0 - K tr eps, linear in time along each
+  step; ``constitutive.continuum.dahl_tensor_increment_pressure`` integrates it in
+  ``PRESSURE_SUBSTEPS`` substeps (the friction limit of each one's midpoint, as the 1D
+  prescribed-pressure integration: the same numbers in simple shear), with the exact tangent of
+  that discrete map, including d s_D / d p1 (the Newton matrix gains -K (P^T W b_p) m^T). The
+  stress stays sigma = K tr eps I + 2 G_E e + s_D and psi as above: the pressure moves only the
+  friction limit, so D = s_D,mean : Delta e - Delta psi_D >= 0 and the balance closes as uncoupled.
+  The least p each point reached is kept in the state (``p_min``); ``transient_summary`` reports it
+  and warns where it reached 0 (unjammed: no friction limit there; finite answers).
 
 A viscoelastic core (G* = G(1 + i eta)) has no time-domain form in beam1d either: refused with the
 same line. Refused in one line as well: a granular core in plane stress (sigma_yy = 0 would need a
-local iteration per point: not done), ``n_D`` != 1 or ``G_NL`` != 0, ``pressure_coupling = true``.
+local iteration per point: not done), ``n_D`` != 1 or ``G_NL`` != 0.
 
 Example::
 
@@ -48,24 +58,36 @@ from beamdamp.nonlinear.recorders import VtkFrames
 
 
 _EPS = float(np.finfo(float).eps)
-# engineering strain (eps_xx, eps_zz, gamma) -> deviator (xx, yy, zz, xz) of plane strain, the tensor
-# metric (A : B = A^T W B), P^T W P and m m^T (m = (1, 1, 0): the trace)
-_P = np.array([[2 / 3, -1 / 3, 0.0], [-1 / 3, -1 / 3, 0.0], [-1 / 3, 2 / 3, 0.0], [0.0, 0.0, 0.5]])
+# engineering strain (eps_xx, eps_yy, eps_zz, gamma) -> deviator (xx, yy, zz, xz), the tensor
+# metric (A : B = A^T W B), P^T W P and m m^T (m = (1, 1, 1, 0): the trace); plane strain drops eps_yy
 _W = np.array([1.0, 1.0, 1.0, 2.0])
-_PWP = _P.T @ (_W[:, None] * _P)
-_MM = np.outer([1.0, 1.0, 0.0], [1.0, 1.0, 0.0])
+_P4 = np.array([[2 / 3, -1 / 3, -1 / 3, 0.0], [-1 / 3, 2 / 3, -1 / 3, 0.0], [-1 / 3, -1 / 3, 2 / 3, 0.0],
+                [0.0, 0.0, 0.0, 0.5]])
+_PWP4 = _P4.T @ (_W[:, None] * _P4)
+_M4 = np.array([1.0, 1.0, 1.0, 0.0])
+_MM4 = np.outer(_M4, _M4)
+# plane stress: Newton on sigma_yy = 0 per point, to round-off of the point's stresses
+_LOCAL_ITERATIONS, _LOCAL_RTOL = 30, 1e-13
+# substeps of the pressure-coupled increment (the friction limit frozen at each one's midpoint):
+# at 100 steps per period p moves by ~6 % of its swing per step; 2 substeps are measured against 8
+# in docs/plane2d.md (Transient, pressure coupling)
+PRESSURE_SUBSTEPS = 2
 
 
 class TensorState(NamedTuple):
     """Committed state of the core points: engineering shear strain ``gamma`` (gamma_xz), the
-    strains ``e_xx``, ``e_zz`` (eps_yy = 0), the Dahl deviator ``s_D`` (n_q, 4: xx, yy, zz, xz, Pa)
-    and the accumulated ``dissipated`` energy per volume (J/m^3)."""
+    strains ``e_xx``, ``e_zz``, the Dahl deviator ``s_D`` (n_q, 4: xx, yy, zz, xz, Pa)
+    the accumulated ``dissipated`` energy per volume (J/m^3), ``p_min``, the least mean stress
+    p = P0 - K tr eps each point has reached at the committed steps (Pa; granular core, else 0), and
+    ``e_yy``, the out-of-plane strain of a granular core in plane stress (0 in plane strain)."""
 
     gamma: np.ndarray
     e_xx: np.ndarray
     e_zz: np.ndarray
     s_D: np.ndarray
     dissipated: np.ndarray
+    p_min: np.ndarray
+    e_yy: np.ndarray
 
 
 def _splu(J):
@@ -85,7 +107,8 @@ class Plane2DCore:
     Example: ``Plane2DCore(model, DahlLaw(G_E=18e6, G_D=39e6, mu_D=0.14, P=3e4), bulk_modulus=121e6)``.
     """
 
-    def __init__(self, model, law=None, bulk_modulus: float | None = None) -> None:
+    def __init__(self, model, law=None, bulk_modulus: float | None = None, pressure_coupling: bool = False,
+                 substeps: int = PRESSURE_SUBSTEPS) -> None:
         from beamdamp.plane2d.granular import point_operators
 
         self.model, self.law = model, law
@@ -98,14 +121,14 @@ class Plane2DCore:
         self._B = sp.vstack([ops["E_xx"], ops["E_zz"], ops["G_xz"]]).tocsr()   # (3 n_q, n): eps_xx, eps_zz, gamma
         self._nq = self.w.size
         if self.granular:
-            if model.plane != "strain":
-                raise ValueError('model.plane = "stress": a granular core\'s plane2d transient needs plane = "strain" '
-                                 "(sigma_yy = 0 with a hysteretic deviator needs a local iteration per point: not yet)")
+            self.plane_stress = model.plane == "stress"
             if getattr(law, "n_D", 1.0) != 1.0 or getattr(law, "G_NL", 0.0) != 0.0:
                 raise ValueError(f"the core law's n_D = {law.n_D:g}, G_NL = {law.G_NL:g}: the plane2d transient's "
                                  "tensor Dahl element needs n_D = 1 and G_NL = 0")
             self.K = float(bulk_modulus)
             self.G_E, self.G_D, self.c = float(law.G_E), float(law.G_D), float(law.threshold)
+            self.P0, self.mu_D = float(law.P), float(law.mu_D)
+            self.pressure_coupling, self.substeps = bool(pressure_coupling), int(substeps)
             self.Kf = FastCSR(model.stiffness(G_core=0.0))
             # the point tangents D_q (3 x 3 in eps_xx, eps_zz, gamma) as one block-diagonal matrix
             nq = self._nq
@@ -116,6 +139,10 @@ class Plane2DCore:
             self._KfB = FastCSR(sp.vstack([self.Kf.sparse, self._B]))
             self._Bt = FastCSR(self._B.T)
         else:
+            if pressure_coupling:
+                raise ValueError("model.pressure_coupling = true needs a granular (Dahl-law) core: an elastic core "
+                                 "has no friction limit mu_D p to move")
+            self.pressure_coupling = False
             self.Kf = FastCSR(model.stiffness())                     # the whole linear K
             self.G_core = float(np.real(model.layers[model.core].G))
         self._lu_key, self._lu = None, None
@@ -125,7 +152,8 @@ class Plane2DCore:
     # ------------------------------------------------------------------ state and records
     def initial_state(self) -> TensorState:
         z = np.zeros(self._nq)
-        return TensorState(z.copy(), z.copy(), z.copy(), np.zeros((self._nq, 4)), z.copy())
+        p = np.full(self._nq, self.P0) if self.granular else z.copy()
+        return TensorState(z.copy(), z.copy(), z.copy(), np.zeros((self._nq, 4)), z.copy(), p, z.copy())
 
     def gamma(self, u: np.ndarray) -> np.ndarray:
         """Core shear strain gamma_xz at the points of the free-dof vector ``u``."""
@@ -141,9 +169,9 @@ class Plane2DCore:
     def point_stresses(self, state: TensorState) -> dict[str, np.ndarray]:
         """sigma_xx, sigma_zz, tau_xz and the mean stress increment p - P0 = -(tr sigma)/3 (Pa) at
         the core points of a committed state."""
-        from constitutive.continuum import deviator_plane_strain
+        from constitutive.continuum import deviator
 
-        tr, dev = deviator_plane_strain(state.e_xx, state.e_zz, state.gamma)
+        tr, dev = deviator(state.e_xx, state.e_yy, state.e_zz, state.gamma)
         if not self.granular:
             lam = float(np.real(self.model.layers[self.model.core].lame(self.model.plane)))
             G = self.G_core
@@ -154,6 +182,32 @@ class Plane2DCore:
         s = 2.0 * self.G_E * dev + state.s_D
         return {"stress_xx": self.K * tr + s[:, 0], "stress_zz": self.K * tr + s[:, 2], "stress_xz": s[:, 3],
                 "mean_stress": -self.K * tr}
+
+    def transient_summary(self, state: TensorState) -> tuple[dict, list[str]]:
+        """(summary.json ``pressure_coupling``, warnings) of a run ending in ``state``: the model, the
+        least core mean stress p_min = min over points and committed steps of P0 - K tr eps (Pa) and
+        the count of points where it reached <= 0 (unjammed: no friction limit there while p <= 0,
+        the answers stay finite), with a warning naming them; without coupling the warning says
+        that the law held p = P0 through that swing."""
+        if not self.granular:
+            return {"enabled": False, "model": "elastic core: no friction limit"}, []
+        p_min = float(state.p_min.min())
+        n_off = int(np.count_nonzero(state.p_min <= 0.0))
+        out = {"enabled": self.pressure_coupling,
+               "model": (f"friction limit mu_D max(p, 0), p = P0 - K tr eps at each core point along each step "
+                         f"(P0 = {self.P0:g} Pa, K = {self.K:g} Pa, {self.substeps} substeps per step)"
+                         if self.pressure_coupling else
+                         f"friction limit mu_D P at the constant confining pressure P = {self.P0:g} Pa (uncoupled)"),
+               "p_min_pa": p_min, "p_min_over_P0": p_min / self.P0, "unjammed_points": n_off,
+               "points": int(self._nq)}
+        warnings = []
+        if n_off:
+            what = ("the packing unjammed there (friction limit 0 while p <= 0; finite answers)"
+                    if self.pressure_coupling else
+                    "model.pressure_coupling = false held p = P0: the law did not see this swing")
+            warnings.append(f"the core's mean stress p = P0 - K tr eps reached {p_min:.3g} Pa <= 0 at {n_off} of "
+                            f"{self._nq} core points; {what}")
+        return out, warnings
 
     def _lam3(self) -> float:
         nu = self.model.layers[self.model.core].nu
@@ -172,19 +226,51 @@ class Plane2DCore:
         nq = self._nq
         return Kfu, e[:nq], e[nq:2 * nq], e[2 * nq:]
 
-    def _increment(self, u, state):
-        """Point values of the straight increment from the committed ``state`` to ``u``."""
-        from constitutive.continuum import dahl_tensor_increment, deviator_plane_strain
+    def _point_step(self, state, tr0, dev0, exx, eyy, ezz, gam):
+        """The law's step at every core point from the committed ``state`` to the strain (exx, eyy,
+        ezz, gam): (tr1, dev1, p1, step) with the increment of ``constitutive.continuum``."""
+        from constitutive.continuum import dahl_tensor_increment, dahl_tensor_increment_pressure, deviator
+
+        tr1, dev1 = deviator(exx, eyy, ezz, gam)
+        p1 = self.P0 - self.K * tr1
+        if self.pressure_coupling:        # the friction limit mu_D p at p = P0 - K tr eps along the step
+            step = dahl_tensor_increment_pressure(state.s_D, dev1 - dev0, self.G_D, self.mu_D, self.P0 - self.K * tr0,
+                                                  p1, self.substeps)
+        else:
+            step = dahl_tensor_increment(state.s_D, dev1 - dev0, self.G_D, self.c)
+        return tr1, dev1, p1, step
+
+    def _increment(self, u, state, mean: bool):
+        """Point values of the straight increment from the committed ``state`` to ``u``. In plane
+        stress e_yy solves sigma_yy = 0 at every point (Newton, the point tangent's yy entry): the
+        mean sigma_yy of the step for the energy-consistent scheme (``mean``: then sigma_yy does no
+        work over the step and the balance closes), the end sigma_yy for HHT."""
+        from constitutive.continuum import deviator
 
         Kfu, exx, ezz, gam = self._strains(u)
         t0 = time.perf_counter()
-        tr0, dev0 = deviator_plane_strain(state.e_xx, state.e_zz, state.gamma)
-        tr1, dev1 = deviator_plane_strain(exx, ezz, gam)
-        de = dev1 - dev0
-        step = dahl_tensor_increment(state.s_D, de, self.G_D, self.c)
-        trial = TensorState(gam, exx, ezz, step.s1, state.dissipated + step.dissipation)
+        tr0, dev0 = deviator(state.e_xx, state.e_yy, state.e_zz, state.gamma)
+        eyy = state.e_yy.copy() if self.plane_stress else np.zeros_like(exx)
+        G_el, scale = (self.G_E, 2.0) if mean else (2.0 * self.G_E, 1.0)
+        for it in range(_LOCAL_ITERATIONS if self.plane_stress else 1):
+            tr1, dev1, p1, step = self._point_step(state, tr0, dev0, exx, eyy, ezz, gam)
+            if not self.plane_stress:
+                break
+            if mean:
+                s_yy = self.K * 0.5 * (tr0 + tr1) + self.G_E * (dev0[:, 1] + dev1[:, 1]) + step.s_mean[:, 1]
+            else:
+                s_yy = self.K * tr1 + 2.0 * self.G_E * dev1[:, 1] + step.s1[:, 1]
+            sig = self.K * np.abs(tr1) + 2.0 * self.G_E * np.abs(dev1).max(axis=1) + np.abs(step.s1).max(axis=1)
+            if np.all(np.abs(s_yy) <= _LOCAL_RTOL * max(float(sig.max()), self.c)):
+                break
+            D4 = self._point_tangents(step.mean_tangent if mean else step.end_tangent, G_el, scale)
+            eyy = eyy - scale * s_yy / D4[:, 1, 1]
+        else:       # not reached: a NaN force, which the Newton loop answers by halving the step
+            tr1, dev1, p1, step = self._point_step(state, tr0, dev0, exx, np.full_like(eyy, np.nan), ezz, gam)
+        trial = TensorState(gam, exx, ezz, step.s1, state.dissipated + step.dissipation, np.minimum(state.p_min, p1),
+                            eyy)
         self.timings["point_kernels"] += time.perf_counter() - t0
-        return Kfu, (tr0, dev0), (tr1, dev1), de, step, trial
+        return Kfu, (tr0, dev0), (tr1, dev1), step, trial
 
     def _core_force(self, tr, dev, s_D):
         """B^T (w sigma) of the point stresses sigma = K tr I + 2 G_E dev + s_D."""
@@ -204,7 +290,7 @@ class Plane2DCore:
             self.timings["products"] += time.perf_counter() - t0
             _, exx, ezz, gam = self._strains(u)
             return Ku, None, state._replace(gamma=gam, e_xx=exx, e_zz=ezz)
-        Kfu, _, (tr1, dev1), de, step, trial = self._increment(u, state)
+        Kfu, _, (tr1, dev1), step, trial = self._increment(u, state, mean=False)
         return Kfu + self._core_force(tr1, dev1, step.s1), (step.end_tangent, 2.0 * self.G_E, 1.0), trial
 
     def internal_mean(self, u_n: np.ndarray, u: np.ndarray, state):
@@ -216,7 +302,7 @@ class Plane2DCore:
             self.timings["products"] += time.perf_counter() - t0
             _, exx, ezz, gam = self._strains(u)
             return f, None, state._replace(gamma=gam, e_xx=exx, e_zz=ezz)
-        Kfu, (tr0, dev0), (tr1, dev1), de, step, trial = self._increment(u, state)
+        Kfu, (tr0, dev0), (tr1, dev1), step, trial = self._increment(u, state, mean=True)
         Kfu_n = self.Kf @ u_n
         f = 0.5 * (Kfu_n + Kfu) + self._core_force(0.5 * (tr0 + tr1), 0.5 * (dev0 + dev1), step.s_mean)
         return f, (step.mean_tangent, self.G_E, 2.0), trial
@@ -226,21 +312,35 @@ class Plane2DCore:
         free energy; the core's accumulated dissipation."""
         if not self.granular:
             return 0.5 * float(u @ (self.Kf @ u)), 0.0
-        from constitutive.continuum import contract, deviator_plane_strain
+        from constitutive.continuum import contract, deviator
 
-        tr, dev = deviator_plane_strain(state.e_xx, state.e_zz, state.gamma)
+        tr, dev = deviator(state.e_xx, state.e_yy, state.e_zz, state.gamma)
         psi = 0.5 * self.K * tr ** 2 + self.G_E * contract(dev, dev) + contract(state.s_D, state.s_D) / (4 * self.G_D)
         return 0.5 * float(u @ (self.Kf @ u)) + float(self.w @ psi), float(self.w @ state.dissipated)
 
+    def _point_tangents(self, tangent, G_el: float, scale: float) -> np.ndarray:
+        """The point tangents D_q (n_q, 4, 4) in the engineering strains (eps_xx, eps_yy, eps_zz,
+        gamma) D = K m m^T + scale [(G_el + alpha) P^T W P + (P^T W b)(P^T q)^T - K (P^T W b_p) m^T],
+        from the deviator's tangent (alpha, b, q) of ``constitutive.continuum.TensorIncrement`` or
+        (alpha, b, q, b_p) of ``PressureIncrement`` (b_p: d s / d p1, p1 = P0 - K m . eps); m =
+        (1, 1, 1, 0), P the deviator map, W the tensor metric. The end (HHT): G_el = 2 G_E, scale 1;
+        the mean (energy-consistent, solver called with c_k = 1/2): G_el = G_E, scale 2."""
+        alpha, b, q = tangent[:3]
+        D = self.K * _MM4 + scale * ((G_el + np.asarray(alpha))[:, None, None] * _PWP4
+                                     + ((b * _W) @ _P4)[:, :, None] * (q @ _P4)[:, None, :])
+        if len(tangent) == 4:
+            D -= (scale * self.K) * ((tangent[3] * _W) @ _P4)[:, :, None] * _M4[None, None, :]
+        return D
+
     def _core_stiffness(self, tangent, G_el: float, scale: float) -> sp.csr_matrix:
-        """B^T diag_q(w_q D_q) B with the point tangents D_q (3 x 3 in the engineering strains
-        eps_xx, eps_zz, gamma) D = K m m^T + scale [(G_el + alpha) P^T W P + (P^T W b)(P^T q)^T], from
-        the deviator's tangent (alpha, b, q) of ``constitutive.continuum.TensorIncrement``; m =
-        (1, 1, 0), P the deviator map, W the tensor metric. The end (HHT): G_el = 2 G_E, scale 1; the
-        mean (energy-consistent, solver called with c_k = 1/2): G_el = G_E, scale 2."""
-        alpha, b, q = tangent
-        D = self.K * _MM + scale * ((G_el + np.asarray(alpha))[:, None, None] * _PWP
-                                    + ((b * _W) @ _P)[:, :, None] * (q @ _P)[:, None, :])
+        """B^T diag_q(w_q D_q) B with the in-plane point tangents D_q (3 x 3 in eps_xx, eps_zz,
+        gamma): ``_point_tangents`` without its yy row and column (plane strain) or condensed on
+        sigma_yy = 0, D_ij - D_iy D_yj / D_yy (plane stress)."""
+        D4 = self._point_tangents(tangent, G_el, scale)
+        k = [0, 2, 3]
+        D = D4[:, k][:, :, k]
+        if self.plane_stress:
+            D = D - D4[:, k, 1][:, :, None] * D4[:, 1, k][:, None, :] / D4[:, 1, 1][:, None, None]
         data = (D.transpose(1, 2, 0) * self.w).ravel()
         nq3 = 3 * self._nq
         Dblk = sp.csr_matrix((data, (self._D_rows, self._D_cols)), shape=(nq3, nq3))
@@ -318,8 +418,12 @@ def plane2d_core(scene, model) -> Plane2DCore:
     if hasattr(law, "mu_D") and (getattr(law, "n_D", 1.0) != 1.0 or getattr(law, "G_NL", 0.0) != 0.0):
         raise ValueError(f"{name}: n_D = {law.n_D:g}, G_NL = {law.G_NL:g}: the plane2d transient's tensor Dahl element "
                          "needs n_D = 1 and G_NL = 0 (beam1d integrates the others)")
+    coupled = bool(scene.model.get("pressure_coupling", False))
+    if coupled and not hasattr(law, "mu_D"):
+        raise ValueError(f"model.pressure_coupling = true needs a core law with a friction limit mu_D P (a Dahl law); "
+                         f"{name} is {type(law).__name__}")
     if hasattr(law, "mu_D"):
-        return Plane2DCore(model, law, core_bulk_modulus(scene, 'a plane2d transient'))
+        return Plane2DCore(model, law, core_bulk_modulus(scene, 'a plane2d transient'), pressure_coupling=coupled)
     return Plane2DCore(model)
 
 

@@ -82,7 +82,7 @@ def _example(kind, frequencies, force=0.05, **model):
     return raw
 
 
-def test_scene_writes_frf_csv_and_refuses_a_transient_check(tmp_path):
+def test_scene_writes_frf_csv(tmp_path):
     import beamdamp
 
     summary = beamdamp.run(_example("plane2d", [60.0, 70.0, 78.0, 85.0, 95.0], elements=12, layer_elements=[1, 2, 1]), tmp_path / "a")
@@ -91,10 +91,29 @@ def test_scene_writes_frf_csv_and_refuses_a_transient_check(tmp_path):
         rows = list(csv.reader(handle))
     assert rows[0][0] == "frequency_hz" and rows[0][-1] == "gamma_max" and len(rows) == 6
     assert float(rows[3][-1]) > 1e-5         # the core strain of the resonant response
-    raw = _example("plane2d", [78.0], elements=12, layer_elements=[1, 2, 1])
-    raw["analysis"]["transient_check"] = [78.0]
-    with pytest.raises(ValueError, match=r"analysis\.transient_check"):
-        beamdamp.run(raw, tmp_path / "b")
+
+
+@pytest.mark.slow
+def test_transient_check_of_a_plane2d_frf_is_its_time_domain_response(tmp_path, monkeypatch):
+    # beam1d's check (beamdamp.nonlinear.transient.forced_response) on the plane2d core
+    # (beamdamp.plane2d.transient, plane stress): F sin(2 pi f t) ramped over 10 periods, the first
+    # harmonic of the last 6 of 18 periods, against the equivalent-linear receptance of the same
+    # model at ~0.7 f1 (off resonance: steady in 18 periods). At 40 steps per period instead of the
+    # check's 200 (cost); measured with the time-domain core directly (6 elements, 14 periods, ramp
+    # 6, 40 steps per period): +0.41 % at 1e-3 N, +0.41 % at 0.05 N, +0.46 % at 0.2 N
+    import beamdamp
+    from beamdamp.nonlinear import transient
+
+    forced = transient.forced_response
+    monkeypatch.setattr(transient, "forced_response", lambda *a, **k: forced(*a, steps_per_period=40, **k))
+    raw = _example("plane2d", [45.0, 50.0, 55.0, 60.0, 65.0], elements=6, layer_elements=[1, 2, 1])
+    raw["analysis"].update(transient_check=[55.0], transient_periods=18)
+    summary = beamdamp.run(raw, tmp_path)
+    (check,) = summary["transient_check"]
+    assert abs(check["difference"]) < 0.01
+    assert check["balance_error"] < 1e-6
+    assert check["amplitude_equivalent_linear"] == pytest.approx(
+        float(np.loadtxt(tmp_path / "frf.csv", delimiter=",", skiprows=1)[2, 3]) * 0.05, rel=1e-6)
 
 
 @pytest.mark.slow

@@ -18,7 +18,9 @@ import numpy as np
 import pytest
 
 from constitutive import DahlLaw
-from constitutive.continuum import contract, dahl_tensor_increment, deviator_plane_strain
+from constitutive.continuum import (contract, dahl_tensor_increment, dahl_tensor_increment_pressure,
+                                    deviator_plane_strain)
+from constitutive.pressure import stress_under_pressure
 
 import beamdamp
 from beamdamp.newmark import Newmark, energy_consistent
@@ -151,6 +153,156 @@ def test_granular_core_balance_closes_to_the_newton_tolerance():
     assert np.all(np.sqrt(contract(nm.state.s_D, nm.state.s_D) / 2) <= law.threshold * (1 + 1e-12))
 
 
+def test_pressure_dahl_tensor_element_is_the_1d_prescribed_pressure_law_in_simple_shear():
+    # oracle: constitutive's own prescribed-pressure integration (1D, substeps at the friction limit
+    # of their midpoints), along a shear path whose p(t) crosses zero (unjammed part of the path)
+    law = DahlLaw(G_E=18.1e6, G_D=39.4e6, mu_D=0.14, P=3e4)
+    g = _simple_shear_path()
+    p = law.P * (0.4 + 0.9 * np.sin(1.3 * np.linspace(0, 6 * np.pi, g.size)))
+    assert p.min() < 0 < p.max()
+    for m in (1, 3):
+        tau_D, D = stress_under_pressure(law, g, p, substeps=m)
+        tau_D = tau_D - law.G_E * g
+        s, acc, out = np.zeros(4), 0.0, [0.0]
+        for k in range(1, g.size):
+            step = dahl_tensor_increment_pressure(s, np.array([0, 0, 0, 0.5 * (g[k] - g[k - 1])]), law.G_D, law.mu_D,
+                                                  p[k - 1], p[k], m)
+            assert step.dissipation >= -1e-12 * law.threshold * abs(g[k] - g[k - 1])
+            s, acc = step.s1, acc + step.dissipation
+            out.append(s[3])
+        assert np.max(np.abs(np.array(out) - tau_D)) < 1e-12 * np.max(np.abs(tau_D))
+        assert acc == pytest.approx(D[-1], rel=1e-12)
+
+
+def test_pressure_dahl_tensor_element_tangents_and_its_constant_pressure_limit():
+    rng = np.random.default_rng(5)
+    G_D, mu_D, P = 40e6, 0.14, 3e4
+    s = np.zeros(4)
+    for _ in range(60):
+        de = rng.normal(size=4) * 2e-5
+        de[:3] -= de[:3].mean()
+        fixed, moving = dahl_tensor_increment(s, de, G_D, mu_D * P), dahl_tensor_increment_pressure(s, de, G_D, mu_D,
+                                                                                                  P, P)
+        for k in range(3):
+            assert np.allclose(moving[k], fixed[k], rtol=1e-13, atol=1e-13 * mu_D * P)
+        p0, p1 = P * (1 + 0.4 * rng.normal(size=2))
+        for m in (1, 4):
+            r = dahl_tensor_increment_pressure(s, de, G_D, mu_D, p0, p1, m)
+            h = rng.normal(size=4) * 1e-10
+            h[:3] -= h[:3].mean()
+            hp = rng.normal() * 1e-3
+            plus = dahl_tensor_increment_pressure(s, de + h, G_D, mu_D, p0, p1 + hp, m)
+            minus = dahl_tensor_increment_pressure(s, de - h, G_D, mu_D, p0, p1 - hp, m)
+            for k, (alpha, b, q, b_p) in ((1, r.mean_tangent), (0, r.end_tangent)):
+                fd = 0.5 * (plus[k] - minus[k])
+                assert np.linalg.norm(fd - (alpha * h + b * (q @ h) + b_p * hp)) < 1e-6 * np.linalg.norm(fd)
+        s = fixed.s1
+
+
+def _coupled_decay(law, K, amplitude, coupled, periods=1):
+    model = _thick(n=10, plane="strain")
+    core = Plane2DCore(model, law, bulk_modulus=K, pressure_coupling=coupled)
+    return core, _free_decay(model, core, 50, periods, 0.005, amplitude=amplitude)
+
+
+def test_pressure_coupled_core_closes_its_balance_and_tends_to_the_uncoupled_core():
+    # the same threshold mu_D P0 at growing P0 (mu_D P0 fixed): dp / P0 -> 0, so the coupled run
+    # tends to the uncoupled one. Measured: the difference falls like (dp / P0)^2 (1.8e-4, 1.8e-6,
+    # 1.7e-8 at F = 1, 10, 100: the loop under +dp and -dp is the same, as in the equivalent-linear
+    # G*(dp) = G*(-dp)); first order would leave 1e-2 of it at F = 100
+    K, amp = 6e5, 2e-3
+    ref = _coupled_decay(DahlLaw(G_E=6e4, G_D=1.4e5, mu_D=0.15, P=3e3), K, amp, False)[1]
+    diff = []
+    for F in (1.0, 100.0):
+        core, (t, w, f, nm) = _coupled_decay(DahlLaw(G_E=6e4, G_D=1.4e5, mu_D=0.15 / F, P=3e3 * F), K, amp, True)
+        E = nm.energy()
+        assert E.balance_error < 1e-7              # the exact mean of the discrete path: Newton tolerance
+        assert E.dissipated > 0.05 * E.work_in
+        diff.append(np.max(np.abs(w - ref[1])) / np.max(np.abs(ref[1])))
+        if F == 1.0:
+            swing = 1 - nm.state.p_min.min() / 3e3     # dp / P0 reached in this run
+    assert 0.05 < swing < 1 and diff[0] > 1e-4        # the coupling moves the answer here
+    assert diff[1] < 1e-3 * diff[0]
+
+
+def test_pressure_coupled_scene_reports_the_unjammed_core_in_the_summary():
+    with open(DECAY, "rb") as handle:
+        gran = tomllib.load(handle)
+    gran["output"] = {"vtk": False, "plots": False}
+    gran["model"] = {"kind": "plane2d", "plane": "strain", "elements": 10, "layer_elements": [1, 2, 1],
+                     "pressure_coupling": True}
+    gran["analysis"].update(duration=0.5 / 78, steps_per_period=30, progress=False, checkpoint_every=0)
+    gran["analysis"]["excitation"]["amplitude"] = 4e-3       # dp ~ 1.06 P0 at the clamp: unjammed there
+    s = beamdamp.run(gran)
+    pc = s["pressure_coupling"]
+    assert pc["enabled"] and pc["p_min_pa"] < 0 < pc["unjammed_points"] < pc["points"]
+    assert any("unjammed" in w for w in s["warnings"])
+    assert s["energy"]["balance_error"] < 1e-7
+
+
+def test_pressure_coupled_core_unjams_with_finite_answers_and_a_warning():
+    law = DahlLaw(G_E=6e4, G_D=1.4e5, mu_D=0.15, P=3e3)
+    core, (t, w, f, nm) = _coupled_decay(law, 6e5, 2e-2, True)
+    assert np.all(np.isfinite(w)) and nm.state.p_min.min() < 0
+    assert nm.energy().balance_error < 1e-7
+    info, warnings = core.transient_summary(nm.state)
+    assert info["enabled"] and info["unjammed_points"] > 0 and info["p_min_pa"] < 0
+    assert len(warnings) == 1 and "unjammed" in warnings[0]
+
+
+def test_granular_core_at_a_large_friction_limit_is_the_elastic_core_in_either_plane():
+    # mu_D P -> infinity: s_D = 2 G_D e, the core elastic with G_T = G_E + G_D and K; the elastic
+    # core's own path (the plane's Lame constant from G_T and nu(K, G_T)) is the oracle, and in
+    # plane stress it checks the local sigma_yy = 0 iteration and the condensed tangent
+    G_E, G_D, K = 6e4, 1.4e5, 6e5
+    G_T = G_E + G_D
+    nu = (3 * K - 2 * G_T) / (2 * (3 * K + G_T))
+    out = {}
+    for plane in ("strain", "stress"):
+        al = Layer.from_E(1e-3, E=70e9, nu=0.33, density=2700)
+        model = Plane2D(length=0.2, width=0.01, layers=[al, Layer(20e-3, G=G_T, nu=nu, density=1000), al],
+                        support="simply-supported", plane=plane, n_elements=10, layer_elements=(1, 2, 1))
+        w_el = _free_decay(model, Plane2DCore(model), 50, 1, 0.005, amplitude=2e-3)[1]
+        core = Plane2DCore(model, DahlLaw(G_E=G_E, G_D=G_D, mu_D=0.15, P=3e12), bulk_modulus=K)
+        _, w, _, nm = _free_decay(model, core, 50, 1, 0.005, amplitude=2e-3)
+        assert np.max(np.abs(w - w_el)) < 1e-6 * np.max(np.abs(w_el))     # measured 1.0e-8, 1.5e-8
+        out[plane] = np.max(np.abs(nm.state.e_yy)) / np.max(np.abs(nm.state.e_xx))
+    # the lateral strain is there in plane stress: -nu/(1 - nu) (e_xx + e_zz) for the elastic core
+    assert out["strain"] == 0.0 and out["stress"] > 0.1
+
+
+def _sigma_yy(core, state):
+    from constitutive.continuum import deviator
+
+    tr, dev = deviator(state.e_xx, state.e_yy, state.e_zz, state.gamma)
+    return core.K * tr + 2 * core.G_E * dev[:, 1] + state.s_D[:, 1]
+
+
+def test_plane_stress_granular_core_closes_its_balance_with_sigma_yy_zero():
+    from beamdamp.newmark import hht
+
+    model = _thick(n=10, plane="stress")
+    law = DahlLaw(G_E=6e4, G_D=1.4e5, mu_D=0.15, P=3e3)
+    core = Plane2DCore(model, law, bulk_modulus=6e5)
+    t, w, f, nm = _free_decay(model, core, 50, 1, 0.005, amplitude=2e-3)
+    E, st = nm.energy(), nm.state
+    tau = np.max(np.abs(core.G_E * st.gamma + st.s_D[:, 3]))
+    assert E.dissipated > 0.05 * E.work_in and E.balance_error < 1e-7
+    assert np.max(np.abs(st.e_yy)) > 1e-5                       # the lateral strain is free
+    # the energy-consistent step zeroes the step's mean sigma_yy (no work): the end's is O(dt^2)
+    assert np.max(np.abs(_sigma_yy(core, st))) < 1e-2 * tau     # measured 1.2e-3 after 2 periods
+    # HHT zeroes the end's, here with the pressure coupling
+    core = Plane2DCore(model, law, bulk_modulus=6e5, pressure_coupling=True)
+    modes = solve_modes(model, 1)
+    phi = np.real(modes.vectors[:, 0])
+    phi *= 2e-3 / model.peak_deflection(phi)[1].real
+    nm = Newmark(core.structure(), phi, 0 * phi, state0=core.initial_state(), scheme=hht(-0.05))
+    for _ in range(15):
+        nm.step(1.0 / (50 * float(modes.frequency_hz[0])))
+    st = nm.state
+    assert np.max(np.abs(_sigma_yy(core, st))) < 1e-11 * np.max(np.abs(core.G_E * st.gamma + st.s_D[:, 3]))
+
+
 @pytest.mark.slow
 def test_thin_elastic_core_agrees_with_beam1d_in_time():
     # faces nu = 0: plane strain and plane stress faces bend alike, and like Euler-Bernoulli faces
@@ -199,12 +351,17 @@ def test_refusals_name_the_key():
     with open(DECAY, "rb") as handle:
         gran = tomllib.load(handle)
     gran["output"] = {"vtk": False, "plots": False}
-    gran["model"] = {"kind": "plane2d", "elements": 10, "layer_elements": [1, 2, 1]}
-    with pytest.raises(ValueError, match=r'model\.plane = "stress"'):
+    gran["model"] = {"kind": "plane2d", "elements": 10, "layer_elements": [1, 2, 1], "pressure_coupling": True}
+    gran["materials"]["glass-beads"] = {"model": "dahl", "G_E": 18e6, "G_D": 39e6, "mu_D": 0.14, "P": 3e4, "n_D": 2.0,
+                                        "density": 1500, "K": 1.2e8}
+    with pytest.raises(ValueError, match="materials.glass-beads: n_D = 2, G_NL = 0"):
         beamdamp.run(gran)
-    gran["model"]["pressure_coupling"] = True
-    with pytest.raises(ValueError, match="model.pressure_coupling"):
-        beamdamp.run(gran)
+    el = example_scene(analysis={"type": "transient", "duration": 0.01,
+                                 "excitation": {"kind": "initial-deflection", "amplitude": 1e-4}},
+                       model={"kind": "plane2d", "elements": 10, "layer_elements": [1, 2, 1], "pressure_coupling": True})
+    el["materials"]["foam"] = {"model": "elastic", "E": 0.58e6, "nu": 0.45, "density": 1000}
+    with pytest.raises(ValueError, match="model.pressure_coupling = true needs a core law with a friction limit"):
+        beamdamp.run(el)
 
 
 @pytest.mark.slow

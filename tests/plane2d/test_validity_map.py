@@ -55,15 +55,19 @@ def test_a_map_with_missing_points_is_refused():
         ValidityMap.from_dict({**data, "format": "other/1"})
 
 
-def test_committed_map_regenerates():
-    """One grid point of the committed map recomputed (beam1d against the exact strip): the
-    numbers in the file are what the code gives, and the file says how it was made."""
+@pytest.mark.parametrize("point", [
+    {"h_c/L": 0.01, "G_c/E_f": 3e-6, "nu_c": 0.3, "h_f/L": 0.005},
+    # the corner where the exact strip's continuation used to stall (h_f/L = 0.01 was left out)
+    {"h_c/L": 0.1, "G_c/E_f": 1e-6, "nu_c": 0.3, "h_f/L": 0.01}])
+def test_committed_map_regenerates(point):
+    """Grid points of the committed map recomputed (beam1d against the exact strip): the numbers
+    in the file are what the code gives, and the file says how it was made."""
     data = json.loads(MAP_FILE.read_text())
     runs = data["provenance"]["runs"]
     assert runs and all(len(r["commit"]) == 40 and r["command"].startswith("python benchmarks/validity_beam1d.py")
                         for r in runs)
     assert data["settings"] == MAP_SETTINGS
-    point = {"h_c/L": 0.01, "G_c/E_f": 3e-6, "nu_c": 0.3, "h_f/L": 0.005}
+    assert data["axes"]["h_f/L"] == [0.0025, 0.005, 0.01]
     row = next(r for r in data["rows"] if all(np.isclose(r[k], v) for k, v in point.items()))
     err = map_point(*(point[k] for k in MAP_AXES))
     assert err.frequency == pytest.approx(row["frequency_error"], abs=1e-9)

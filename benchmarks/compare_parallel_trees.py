@@ -2,9 +2,12 @@
 
     python benchmarks/compare_parallel_trees.py --trees . OTHER_CHECKOUT [...] [--competitor]
     python benchmarks/compare_parallel_trees.py --trees . OTHER --passes 3 --rounds 2 --json out.json
+    python benchmarks/compare_parallel_trees.py --trees . --layers omp omp-passive workqueue --competitor
 
 Each pass runs, for every tree in turn, that tree's own benchmarks/bench_dem_parallel.py in its own
-process (PYTHONPATH = the tree, NUMBA_NUM_THREADS = 2, the threading layer of --layer, a Numba
+process (PYTHONPATH = the tree, NUMBA_NUM_THREADS = 2, each threading layer of --layers in turn:
+omp (libgomp's default wait policy: spin, then sleep), omp-passive (OMP_WAIT_POLICY=PASSIVE:
+waiting threads sleep at once), workqueue, tbb; a Numba
 cache directory per tree under --numba-cache, so that no tree recompiles after its first pass):
 `--rounds` interleaved rounds of `--steps` shear steps at N = `--n` of the serial variant and
 of the parallel one on one and on two threads. The ratios that matter are per process and round
@@ -29,7 +32,7 @@ import time
 from pathlib import Path
 
 
-def _bench(tree: Path, args, cache: Path) -> dict:
+def _bench(tree: Path, layer: str, args, cache: Path) -> dict:
     script = tree / "benchmarks" / "bench_dem_parallel.py"
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "bench.json"
@@ -37,8 +40,10 @@ def _bench(tree: Path, args, cache: Path) -> dict:
                str(args.rounds), "--json", str(out)]
         if "--profile-steps" in script.read_text():
             cmd += ["--profile-steps", "0"]
-        env = dict(os.environ, PYTHONPATH=str(tree), NUMBA_NUM_THREADS="2", NUMBA_THREADING_LAYER=args.layer,
-                   NUMBA_CACHE_DIR=str(cache))
+        env = dict(os.environ, PYTHONPATH=str(tree), NUMBA_NUM_THREADS="2",
+                   NUMBA_THREADING_LAYER=layer.split("-")[0], NUMBA_CACHE_DIR=str(cache))
+        if layer == "omp-passive":
+            env["OMP_WAIT_POLICY"] = "PASSIVE"
         proc = subprocess.run(cmd, env=env, cwd=tree, capture_output=True, text=True)
         if proc.returncode != 0:
             raise SystemExit(f"{script} failed:\n{proc.stdout[-2000:]}\n{proc.stderr[-2000:]}")
@@ -52,7 +57,8 @@ def main(argv=None):
     parser.add_argument("--rounds", type=int, default=3, help="rounds per process (default 3)")
     parser.add_argument("--steps", type=int, default=300, help="steps per round and variant (default 300)")
     parser.add_argument("--n", type=int, default=8000, help="particles (a cube, default 8000)")
-    parser.add_argument("--layer", default="omp", choices=["omp", "workqueue", "tbb"], help="threading layer")
+    parser.add_argument("--layers", nargs="+", default=["omp"], choices=["omp", "omp-passive", "workqueue", "tbb"],
+                        help="threading layers (default omp)")
     parser.add_argument("--competitor", action="store_true", help="run one busy Python process meanwhile")
     parser.add_argument("--competitor-nice", type=int, default=10, help="its niceness (default 10)")
     parser.add_argument("--numba-cache", type=Path, default=Path(tempfile.gettempdir()) / "beamdamp-tree-caches")
@@ -70,25 +76,27 @@ def main(argv=None):
     if args.competitor:
         competitor = subprocess.Popen([sys.executable, "-c", "while True: pass"],
                                       preexec_fn=lambda: os.nice(args.competitor_nice))
-    rows = {str(t): [] for t in trees}
+    cases = [(t, layer) for t in trees for layer in args.layers]
+    rows = {f"{t} {layer}": [] for t, layer in cases}
     try:
         for k in range(args.passes):
-            for t in trees:
+            for t, layer in cases:
                 cache = args.numba_cache / hashlib.sha1(str(t).encode()).hexdigest()[:12]
-                res = _bench(t, args, cache)
+                res = _bench(t, layer, args, cache)
+                name = f"{t} {layer}"
                 for r in res["rounds"]:
                     r = dict(r, pass_=k, two=r["serial_wall"] / r["parallel_2_wall"],
                              one=r["serial_wall"] / r["parallel_1_wall"])
-                    rows[str(t)].append(r)
-                last = rows[str(t)][-len(res["rounds"]):]
-                print(f"pass {k} {t}: 2 threads / serial " + ", ".join(f"{r['two']:.2f}" for r in last)
+                    rows[name].append(r)
+                last = rows[name][-len(res["rounds"]):]
+                print(f"pass {k} {name}: 2 threads / serial " + ", ".join(f"{r['two']:.2f}" for r in last)
                       + "; 1 thread / serial " + ", ".join(f"{r['one']:.2f}" for r in last)
                       + f"; load {min(r['load'] for r in last):.1f}-{max(r['load'] for r in last):.1f}", flush=True)
     finally:
         if competitor is not None:
             competitor.kill()
             competitor.wait()
-    print(f"N = {args.n}, layer {args.layer}, competitor: "
+    print(f"N = {args.n}, competitor: "
           + (f"one busy process at nice {args.competitor_nice}" if args.competitor else "none"))
     for t, rs in rows.items():
         two = [r["two"] for r in rs]
@@ -98,7 +106,7 @@ def main(argv=None):
               f"{len(rs)} rounds, load {min(r['load'] for r in rs):.1f}-{max(r['load'] for r in rs):.1f}")
     if args.json is not None:
         with open(args.json, "x") as fh:
-            json.dump(dict(date=time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), layer=args.layer,
+            json.dump(dict(date=time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), layers=args.layers,
                            competitor=args.competitor, n=args.n, steps=args.steps, rows=rows), fh, indent=1)
     return 0
 

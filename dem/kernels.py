@@ -1006,30 +1006,32 @@ def kick_drift_serial(g, h, dt, damped):
 
 @njit(cache=True)
 def _sphere_rows(lo, hi, g, walls, par, pairs, rows, sums, out, dt_inc, h, dt, forces, kick, advance):
-    """Spheres lo..hi-1 of the parallel step's per-sphere pass, each in turn: if forces, its chunk
-    buffers added in chunk order (buffer b from row rows[b + 1] on, :func:`_add_chunks`), its wall
-    contacts (per-wall sums into sums) and gravity/damping; if kick, the second half kick; if
-    advance, the next step's first half kick, the drift and the zeroing of f, tq. Writes
-    out = (second-kick damping work, first-kick damping work (J), largest squared displacement
-    since the list build (m^2)). Compiled without fast math, like the serial kicks (same rounding)."""
+    """Spheres lo..hi-1 of the parallel step's per-sphere pass: if forces, their chunk buffers
+    added in chunk order (buffer b from row rows[b + 1] on, :func:`_add_chunks`), their wall
+    contacts (per-wall sums into sums; one call for the range: a call per sphere passes both
+    records, ~30 arrays, and cost more than the walls) and gravity/damping; if kick, the second
+    half kick; if advance, the next step's first half kick, the drift and the zeroing of f, tq.
+    Each sphere sees the serial step's operations in the serial step's order. Writes out =
+    (second-kick damping work, first-kick damping work (J), largest squared displacement since the
+    list build (m^2)). Compiled without fast math, like the serial kicks (same rounding)."""
     f, tq, fb, tb = g.f, g.tq, pairs.fb, pairs.tb
     v, w, m, fd, tqd = g.v, g.w, g.m, g.fd, g.tqd
     damped = par.alpha > 0.0
-    loaded = _loaded(par)
     gravitating = par.gravity[0] != 0.0 or par.gravity[1] != 0.0 or par.gravity[2] != 0.0
+    if forces:
+        for b in range(fb.shape[0]):
+            for i in range(max(lo, rows[b + 1]), hi):
+                for a in range(3):
+                    f[i, a] += fb[b, i, a]
+                    tq[i, a] += tb[b, i, a]
+        _wall_rows(lo, hi, g, walls, sums, dt_inc, par.yade)
+        if _loaded(par):
+            for i in range(lo, hi):
+                _load_of(i, v, w, m, f, tq, fd, tqd, par.alpha, par.gravity, gravitating)
     w2 = 0.0
     w1 = 0.0
     dmax2 = 0.0
     for i in range(lo, hi):
-        if forces:
-            for b in range(fb.shape[0]):
-                if i >= rows[b + 1]:
-                    for a in range(3):
-                        f[i, a] += fb[b, i, a]
-                        tq[i, a] += tb[b, i, a]
-            _wall_rows(i, i + 1, g, walls, sums, dt_inc, par.yade)
-            if loaded:
-                _load_of(i, v, w, m, f, tq, fd, tqd, par.alpha, par.gravity, gravitating)
         if kick:
             w2 += _kick_of(i, g, h, damped)
         if advance:

@@ -68,7 +68,7 @@ def test_checkpoint_resumes_bit_identically(tmp_path):
     assert sim.n_rebuilds > 0
 
 
-@pytest.mark.slow      # ~90 s: compiles the parallel step (seven prange regions); the fast suite keeps
+@pytest.mark.slow      # ~90 s: compiles the parallel step (two prange regions); the fast suite keeps
 def test_serial_and_parallel_agree():      # test_parallel_chunks_match_serial for the parallel forces
     a = lattice_gas(mu=0.3, wall_mu=0.2, speed=3.0)
     b = lattice_gas(mu=0.3, wall_mu=0.2, speed=3.0, parallel=True)

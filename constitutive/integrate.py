@@ -229,7 +229,7 @@ def _one_minus_rate_scalar(u, w, n_D):
     if n_D == 1.0:
         return w
     if u > 0.0:
-        return -math.expm1(n_D * math.log1p(-min(w, 1.0)))
+        return -math.expm1(n_D * math.log1p(-(1.0 if 1.0 < w else w)))     # min(w, 1.0): see _dahl_point
     return 1.0 + abs(u) ** n_D
 
 
@@ -261,7 +261,10 @@ def _dahl_point(gamma0, tau_D0, gamma1, c, G_D, n_D):
     du = -u0 * em1  # u0 - u1, without cancellation
     if n_D == 1.0:
         if a < _A_SERIES:
-            D = max((c * c / G_D) * _dahl1_series_scalar(a, u0, s * tau_D0 / c), 0.0)
+            D = (c * c / G_D) * _dahl1_series_scalar(a, u0, s * tau_D0 / c)
+            # max(D, 0.0) written out (same select): the builtin is one more compiled function
+            # in every kernel that inlines this one (first-run compilation)
+            D = 0.0 if 0.0 > D else D
         else:
             D = c * abs(dg) - (c * c / G_D) * (-u0 * em1 + 0.5 * du * (2.0 - u0 - u1))
             if D < 0.0:

@@ -43,6 +43,9 @@ KERNEL = {"cache": True, "no_cfunc_wrapper": True}
 # exit, a third of the steps' code, which LLVM optimised before pruning it (measured ~30 % of a
 # step's compilation; the same machine code otherwise).
 TEMPLATE = {"_nrt": False}
+# min/max of two or more numbers are written as conditional expressions (the same comparison and
+# select as Numba's builtins, so the same results, NaN included): each builtin is one more compiled
+# function (a compile event and a linked module in every caller), ~0.3 s of first-run compilation.
 
 
 @njit(**KERNEL)
@@ -100,8 +103,10 @@ def _mean_point(g0, g1, tau0, tau1, G1, psi0, psi1, d, rel):
     dg = g1 - g0
     if abs(dg) > rel * (abs(g0) + abs(g1)) + 1e-300:
         t = (psi1 - psi0 + d) / dg
-        return t, max((tau1 - t) / dg, 0.0)
-    return 0.5 * (tau0 + tau1), max(0.5 * G1, 0.0)
+        tan = (tau1 - t) / dg
+        return t, (0.0 if 0.0 > tan else tan)              # max(tan, 0.0)
+    tan = 0.5 * G1
+    return 0.5 * (tau0 + tau1), (0.0 if 0.0 > tan else tan)
 
 
 @njit(**KERNEL)
@@ -149,7 +154,7 @@ def band_cholesky(abt):
             return j + 1
         d = math.sqrt(d)
         a[cj + uint64(j)] = d
-        m = min(u, n - 1 - j)
+        m = n - 1 - j if n - 1 - j < u else u           # min(u, n - 1 - j)
         for l in range(1, m + 1):          # U[j, j + l] = A[j, j + l] / U[j, j]
             k = _col(j + l, w, u) + uint64(j)
             x = a[k] / d
@@ -172,14 +177,14 @@ def band_solve(abt, x):
     for j in range(n):                      # U^T y = b: row j of abt is column j of U
         cj = _col(j, w, u)
         s = x[j]
-        for k in range(max(0, j - u), j):
+        for k in range(j - u if j > u else 0, j):
             s -= a[cj + uint64(k)] * x[uint64(k)]
         x[j] = s / a[cj + uint64(j)]
     for j in range(n - 1, -1, -1):          # U x = y, column by column
         cj = _col(j, w, u)
         xj = x[j] / a[cj + uint64(j)]
         x[j] = xj
-        for i in range(max(0, j - u), j):
+        for i in range(j - u if j > u else 0, j):
             x[uint64(i)] -= a[cj + uint64(i)] * xj
 
 
@@ -195,7 +200,7 @@ def band_matvec(abt, x, y):
         cj = _col(j, w, u)
         xj = x[j]
         s = a[cj + uint64(j)] * xj
-        for i in range(max(0, j - u), j):
+        for i in range(j - u if j > u else 0, j):
             aij = a[cj + uint64(i)]
             s += aij * x[uint64(i)]
             y[uint64(i)] += aij * xj
@@ -212,7 +217,7 @@ def general_band(abt, ab):
         for r in range(2 * u + 1):
             ab[r, j] = 0.0
     for j in range(n):
-        for i in range(max(0, j - u), j + 1):          # A[i, j] = A[j, i] = abt[j, u + i - j]
+        for i in range(j - u if j > u else 0, j + 1):         # A[i, j] = A[j, i] = abt[j, u + i - j]
             x = abt[j, u + i - j]
             ab[u + i - j, j] = x
             ab[u + j - i, i] = x
@@ -281,12 +286,13 @@ def step_ops(band_M, band_Kf, band_C, B_p, B_i, B_x, Bt_p, Bt_i, Bt_x, S_g, S_e,
     band kernels compiled (or loaded from Numba's cache) for their types."""
     t = lambda *arrays: tuple(map(typeof, arrays))
     V, M = _VECTOR, _MATRIX
-    links = BandLinks(NativeFunction(csr_matvec, t(B_p, B_i, B_x) + (V, V)),
-                      NativeFunction(csr_matvec, t(Bt_p, Bt_i, Bt_x) + (V, V)),
-                      NativeFunction(add_core_band, t(S_g, S_e, S_c, S_i, S_x, 0.0) + (V, V)),
-                      NativeFunction(assemble_band, (V, V, V) + t(0.0, 0.0, 0.0, S_g, S_e, S_c, S_i, S_x) + (V, V)),
-                      NativeFunction(band_cholesky, (M,)), NativeFunction(band_solve, (M, V)),
-                      NativeFunction(band_matvec, (M, V, V)))
+    k = _NATIVE
+    links = BandLinks(NativeFunction(k["csr_matvec"], t(B_p, B_i, B_x) + (V, V)),
+                      NativeFunction(k["csr_matvec"], t(Bt_p, Bt_i, Bt_x) + (V, V)),
+                      NativeFunction(k["add_core_band"], t(S_g, S_e, S_c, S_i, S_x, 0.0) + (V, V)),
+                      NativeFunction(k["assemble_band"], (V, V, V) + t(0.0, 0.0, 0.0, S_g, S_e, S_c, S_i, S_x) + (V, V)),
+                      NativeFunction(k["band_cholesky"], (M,)), NativeFunction(k["band_solve"], (M, V)),
+                      NativeFunction(k["band_matvec"], (M, V, V)))
     return StepOps(band_M, band_Kf, band_C, B_p, B_i, B_x, Bt_p, Bt_i, Bt_x, S_g, S_e, S_c, S_i, S_x, w, links)
 
 
@@ -477,7 +483,9 @@ def energy_consistent_step_template(ops, work, p, sch, nt, c, f_next, out):
     tau_w, tan2 = work.core[0], work.core[1]
     u, g1 = out.u, out.g
     floor = c_m * nt.M_norm * (2.0 * dt * _norm(v_n)) * _INERTIA_ROUNDOFF
-    scale = max(_norm(f_mean), _norm(c.f), 1e-300)
+    scale, x = _norm(f_mean), _norm(c.f)                   # max(|f_mean|, |f|, 1e-300)
+    scale = x if x > scale else scale
+    scale = 1e-300 if 1e-300 > scale else scale
     energy0 = 0.0
     r_prev = 0.0
     for it in range(1, nt.max_iter + 1):
@@ -579,7 +587,9 @@ def hht_step_template(ops, work, p, sch, nt, c, f_next, out):
         rnorm = _norm(r)
         if not math.isfinite(rnorm):
             return NOT_CONVERGED
-        scale = max(_norm(Ma), _norm(f), f_alpha_norm, f_n_norm, 1e-300)
+        scale = _norm(Ma)                                   # max(|Ma|, |f|, |f_alpha|, |f_n|, 1e-300)
+        for x in (_norm(f), f_alpha_norm, f_n_norm, 1e-300):
+            scale = x if x > scale else scale
         if _converged(it, rnorm, scale, inertia_floor, nt, du, r, energy0):
             return it - 1
         if not _correct(ops, work, it, rnorm, r_prev, nt, c_k, tangent, r, du, step_u):
@@ -718,16 +728,36 @@ def _kernel_sources(fn=None) -> str:
     return h.hexdigest()[:10]
 
 
-def _bind(template, name: str, python: bool = True, **bound):
-    """``template`` compiled (njit, KERNEL, without reference counting: TEMPLATE) with ``bound`` as
-    its globals, under the name ``name`` (its cache file's name: one per law kind and kernel
-    source); ``python=False``: callable from compiled code only (no CPython wrapper)."""
+def _bind(template, name: str, python: bool = True, options=TEMPLATE, **bound):
+    """``template`` compiled (njit, KERNEL and ``options``: by default without reference counting,
+    TEMPLATE) with ``bound`` as its globals, under the name ``name`` (its cache file's name: one
+    per law kind and kernel source); ``python=False``: callable from compiled code only (no
+    CPython wrapper)."""
     g = dict(template.__globals__)
     g.update(bound)
     fn = types.FunctionType(template.__code__, g, name, template.__defaults__)
     fn.__qualname__ = name
     fn.__doc__ = template.__doc__
-    return njit(**KERNEL, **TEMPLATE, no_cpython_wrapper=not python)(fn)
+    return njit(**{**KERNEL, **options, "no_cpython_wrapper": not python})(fn)
+
+
+def _native(kernel, name: str | None = None, **bound):
+    """A copy of the Numba dispatcher ``kernel`` (same options) callable from compiled code only,
+    named ``name`` (default: the kernel's name + "_native"): what the steps call (the band kernels
+    through their addresses, the point kernel by name). The CPython wrapper that a call from Python
+    needs (unboxing and boxing, ~a third of a small kernel's code) is then compiled only where
+    Python calls the kernel itself."""
+    py = kernel.py_func
+    options = {k: v for k, v in kernel.targetoptions.items() if k not in ("no_cpython_wrapper", "nopython")}
+    return _bind(py, name or f"{py.__name__}_native", python=False, options=options, **bound)
+
+
+# the band kernels as the steps call them (BandLinks): copies without the CPython wrapper but for
+# the two that CoreBeam also calls from Python (compiled with their wrapper anyway); assemble_band's
+# call of add_core_band by name goes to the copy too
+_NATIVE = {k.py_func.__name__: _native(k) for k in (add_core_band, band_cholesky, band_solve)}
+_NATIVE.update(csr_matvec=csr_matvec, band_matvec=band_matvec,
+               assemble_band=_native(assemble_band, add_core_band=_NATIVE["add_core_band"]))
 
 
 # the runs call their step through its address, so one run per scheme serves every law kind (one
@@ -747,13 +777,14 @@ def make_stepper(law) -> Stepper:
     key = (kernel.name, kernel.point)
     if key not in _STEPPERS:
         tag = f"{kernel.name.replace('-', '_')}-{_kernel_sources(kernel.point)}"
+        point = _native(kernel.point, f"{kernel.point.py_func.__name__}-{tag}")
         steps, in_run = {}, {}
         for scheme, (stem, template) in _TEMPLATES.items():
-            steps[scheme] = _bind(template, f"{stem}_step-{tag}", point=kernel.point)
+            steps[scheme] = _bind(template, f"{stem}_step-{tag}", point=point)
             # the run calls a copy without the CPython wrapper (which unboxes five tuples of arrays:
             # a fifth of the step's code); ``steps[scheme]`` compiles only where Python calls it
             # (CoreBeam.step: a step that needs halving), compilation being lazy
-            in_run[scheme] = _bind(template, f"{stem}_step_in_run-{tag}", python=False, point=kernel.point)
-        update = _bind(update_template, f"update-{tag}", point=kernel.point)
+            in_run[scheme] = _bind(template, f"{stem}_step_in_run-{tag}", python=False, point=point)
+        update = _bind(update_template, f"update-{tag}", point=point)
         _STEPPERS[key] = Stepper(kernel.name, steps, _RUNS, in_run, update)
     return _STEPPERS[key]

@@ -365,7 +365,10 @@ def test_refusals_name_the_key():
 
 
 @pytest.mark.slow
-def test_thin_granular_core_decay_agrees_with_beam1d():
+@pytest.mark.parametrize("plane", ["strain", "stress"])
+def test_thin_granular_core_decay_agrees_with_beam1d(plane):
+    # plane stress (the local sigma_yy = 0 iteration) measured: eta -1.0, -0.24, +0.04 % against
+    # beam1d, +0.05, +0.05, +0.01 % against plane strain (faces nu = 0, thin core: nu-effects small)
     # the example cantilever (h_c/L = 0.033) with faces nu = 0, plane strain, 30 elements, 100 steps per
     # period (benchmarks/bench_plane2d_transient.py's settings): free decay from 1 mm at the tip; the equivalent-linear 2D and 1D models agree within 0.25-1.8 % in eta there, the 1D
     # equivalent-linear model is 0.4-12 % from its transient (docs/granular-core.md): the two
@@ -378,7 +381,7 @@ def test_thin_granular_core_decay_agrees_with_beam1d():
     base["analysis"]["excitation"]["amplitude"] = 1e-3
     out = {}
     for kind, model in (("beam1d", {"kind": "beam1d", "elements": 30}),
-                        ("plane2d", {"kind": "plane2d", "plane": "strain", "elements": 30, "layer_elements": [1, 2, 1]})):
+                        ("plane2d", {"kind": "plane2d", "plane": plane, "elements": 30, "layer_elements": [1, 2, 1]})):
         sc = copy.deepcopy(base)
         sc["model"] = model
         out[kind] = beamdamp.run(sc)

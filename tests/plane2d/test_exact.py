@@ -154,3 +154,24 @@ def test_thick_soft_core_at_high_wavenumber_keeps_its_roots():
     assert sum(m.n == 1 for m in damped) == 3 and elastic[9].n == 1 and elastic[9].frequency_hz == pytest.approx(1854.0, abs=0.1)
     for a, b in zip(elastic, damped):
         assert b.eigenvalue == pytest.approx(a.eigenvalue * (1 + 0.3j), rel=1e-5)      # measured 1.0e-7
+
+
+def test_thin_faces_on_a_core_a_million_times_softer_at_high_wavenumber():
+    """The issue's extreme in the oracle itself: faces h_f/L = 1e-3 (0.2 mm at L = 0.2 m) on a 20 mm
+    core with G_c = G_f/1e6 (26 kPa, 100 kg/m^3), at k = 100 pi/0.2 (k h_c = 31; the n = 1 modes of
+    a strip 0.2/100 m long). The 4 x 4 product lost the elastic roots' 5th digit there (4145.11
+    against 4145.03 Hz) and its continuation stalled; the propagated minors keep
+    lambda = lambda_elastic (1 + 0.3i) for the 22 modes below 5.5 kHz (measured 2.3e-6)."""
+    face = Layer.from_E(0.2e-3, E=70e9, nu=0.33, density=2700)
+    G = face.G * 1e-6
+    elastic = strip_modes([face, Layer(20e-3, G, 0.45, 100.0), face], 0.2 / 100, "stress", f_max=5500)
+    damped = strip_modes([face, Layer(20e-3, G * (1 + 0.3j), 0.45, 100.0), face], 0.2 / 100, "stress", f_max=5500)
+    assert [(m.n, m.branch) for m in damped] == [(m.n, m.branch) for m in elastic] and len(elastic) == 22
+    assert [m.frequency_hz for m in elastic if m.n == 1][:2] == pytest.approx([4078.13, 4145.03], abs=0.01)
+    for a, b in zip(elastic, damped):
+        assert b.eigenvalue == pytest.approx(a.eigenvalue * (1 + 0.3j), rel=1e-5)
+    # the same core as four glued sublayers: the same strip, the same roots (the product's varied
+    # by 2e-5 with the split)
+    split = strip_modes([face] + [Layer(5e-3, G, 0.45, 100.0)] * 4 + [face], 0.2 / 100, "stress", f_max=5500,
+                        wavenumbers=[1])
+    assert [m.eigenvalue for m in split] == pytest.approx([m.eigenvalue for m in elastic if m.n == 1], rel=1e-9)

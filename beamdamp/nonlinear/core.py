@@ -316,13 +316,11 @@ class CoreBeam:
         return kind, StepScheme(float(dt), float(scheme.theta), float(scheme.alpha), float(scheme.beta),
                                 float(scheme.gamma))
 
-    def _step_state(self, committed: dict, copy: bool) -> StepState:
+    def _step_state(self, committed: dict) -> StepState:
         """The committed Newmark fields (a dict, newmark.Newmark._committed) as a StepState in the
-        band ordering; the core arrays copied when ``copy`` (a run advances them in place)."""
+        band ordering (its core arrays may be the committed state's own: read only)."""
         p = self.perm
         gamma, z, diss = self.law.internal_variables(committed["state"])
-        if copy:
-            gamma, z, diss = gamma.copy(), z.copy(), diss.copy()
         vec = lambda k: np.asarray(committed[k], dtype=float)[p]
         # the committed stress and free energy by the law's own functions (the kernel's formulas)
         psi, tau = self._committed(committed["state"])
@@ -342,7 +340,7 @@ class CoreBeam:
         p, ip = self.perm, self.iperm
         state = committed["state"]
         kind, sch = self._scheme(dt, scheme)
-        c = self._step_state(committed, copy=False)
+        c = self._step_state(committed)
         out = StepState(*(np.empty(n) for _ in range(7)), np.empty(nq), np.empty_like(c.z), np.empty(nq),
                         np.empty(nq), np.empty(nq))
         it = self.stepper.step[kind](self._ops, self._work, self.kernel.params, sch, NewtonControl(**control), c,
@@ -366,15 +364,21 @@ class CoreBeam:
         p, ip = self.perm, self.iperm
         shape = np.shape(committed["state"].gamma)
         kind, sch = self._scheme(dt, scheme)
-        c = self._step_state(committed, copy=True)
+        c0 = self._step_state(committed)
+        # the run takes the states packed (kernels.run_template): c's arrays are views of ``packed``
+        packed = kernels.packed_state(n, self.w.size, c0.z.shape[1])
+        c = kernels.unpacked_state.py_func(*packed)
+        for x, y in zip(c, c0):
+            x[...] = y
         acc = np.array(committed["acc"], dtype=float)
         forces_band = np.ascontiguousarray(forces[:, p], dtype=float) if forces.shape[0] else np.zeros((0, n))
         rec = Records(np.empty((n_steps, n)), np.zeros(n_steps), np.zeros(n_steps), np.empty((n_steps, acc.size)),
                       np.zeros(n_steps, dtype=np.int32))
         args = (self._ops, self._work, self.kernel.params, sch, NewtonControl(**control))
-        t = StepState(*(np.empty_like(x) for x in c))
-        done, _ = self.stepper.run[kind](self.stepper.run_step(kind, *args, c, t), *args, forces_band, c, t, acc,
-                                         float(committed["dissipated0"]), ip, int(point), rec)
+        trial = kernels.packed_state(n, self.w.size, c0.z.shape[1])
+        t = kernels.unpacked_state.py_func(*trial)
+        done, _ = self.stepper.run[kind](self.stepper.run_step(kind, *args, c, t), *args, forces_band, *packed, *trial,
+                                         acc, float(committed["dissipated0"]), ip, int(point), rec)
         if done:
             committed.update(u=c.u[ip], v=c.v[ip], a=c.a[ip], f_int=c.f[ip], f_ext=c.f_ext[ip], Mv=c.Mv[ip], acc=acc,
                              state=self.law.state_from(c.g, c.z, c.diss, shape))

@@ -352,6 +352,23 @@ class StepWork(NamedTuple):
     core: Any
 
 
+# StepState packed for a run: its dof vectors (u, v, a, f, f_ext, Mv, Kfu) the rows of one (7, n) array,
+# its core vectors (g, diss, psi, tau) those of one (4, nq) array, and z
+_STATE_VEC, _STATE_CORE = ("u", "v", "a", "f", "f_ext", "Mv", "Kfu"), ("g", "diss", "psi", "tau")
+
+
+def packed_state(n: int, nq: int, n_internal: int) -> tuple:
+    """(vec (7, n), core (4, nq), z (nq, n_internal)) arrays for ``unpacked_state`` (uninitialised)."""
+    return np.empty((len(_STATE_VEC), n)), np.empty((len(_STATE_CORE), nq)), np.empty((nq, n_internal))
+
+
+@njit(cache=True, inline="always")
+def unpacked_state(vec, core, z):
+    """The StepState whose arrays are the rows of ``vec`` and ``core`` and ``z`` (views: writes go
+    to the packed arrays); from Python: ``unpacked_state.py_func``."""
+    return StepState(vec[0], vec[1], vec[2], vec[3], vec[4], vec[5], vec[6], core[0], z, core[1], core[2], core[3])
+
+
 # scratch rows of StepWork.vec: a step uses rows 0 .. 8, a run rows 9 .. 11 (it calls a step)
 WORK_VECTORS, WORK_CORE, _RUN_ROW = 12, 3, 9
 
@@ -605,18 +622,21 @@ WORK_IN, KINETIC, ELASTIC, DISSIPATED, VISCOUS, ALGORITHMIC = (
     ENERGY_FIELDS.index(k) for k in ("work_in", "kinetic", "elastic", "dissipated", "viscous", "algorithmic"))
 
 
-def run_template(step, ops, work, p, sch, nt, forces, c, t, acc, dissipated0, iperm, point_q, rec):
+def run_template(step, ops, work, p, sch, nt, forces, c_vec, c_core, c_z, t_vec, t_core, t_z, acc, dissipated0,
+                 iperm, point_q, rec):
     """Up to m = rec.newton.size steps with fixed dt of the compiled ``step`` (a NativeFunction,
     ``Stepper.run_step``), as Newmark.step.
 
     ``forces`` (m, n): the external force at the end of each step (0 rows: no force). The committed
-    StepState ``c`` (band ordering; c.diss accumulated) and the accounts ``acc`` (newmark.Energy's
-    fields; dissipated = w . diss - dissipated0; algorithmic += theta dv.M dv, 0 for HHT) are
-    advanced in place; ``t``, a StepState of c's shapes, holds each trial. After each step k:
+    StepState c (band ordering; c.diss accumulated), packed as ``c_vec``, ``c_core``, ``c_z``
+    (``packed_state``), and the accounts ``acc`` (newmark.Energy's fields; dissipated = w . diss -
+    dissipated0; algorithmic += theta dv.M dv, 0 for HHT) are advanced in place; ``t_*``, packed as
+    c, hold each trial (the packing: 6 arrays for Python to pass instead of 24). After each step k:
     rec.u[k] = u in the original ordering (u[iperm]), rec.gamma[k], rec.tau[k] = strain and stress
     of core point ``point_q`` (if >= 0), rec.energy[k] = acc, rec.newton[k] = iterations.
     Returns (steps done, 0) or, when step k failed, (k, its failure code) with the state of step k.
     """
+    c, t = unpacked_state(c_vec, c_core, c_z), unpacked_state(t_vec, t_core, t_z)
     n, nq, m = c.u.size, ops.w.size, rec.newton.size
     has_C, has_f = ops.band_C.shape[0] > 0, forces.shape[0] > 0
     w = ops.w

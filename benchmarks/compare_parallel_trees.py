@@ -3,6 +3,7 @@
     python benchmarks/compare_parallel_trees.py --trees . OTHER_CHECKOUT [...] [--competitor]
     python benchmarks/compare_parallel_trees.py --trees . OTHER --passes 3 --rounds 2 --json out.json
     python benchmarks/compare_parallel_trees.py --trees . --layers omp omp-passive workqueue --competitor
+    python benchmarks/compare_parallel_trees.py --trees . OTHER --compile
 
 Each pass runs, for every tree in turn, that tree's own benchmarks/bench_dem_parallel.py in its own
 process (PYTHONPATH = the tree, NUMBA_NUM_THREADS = 2, each threading layer of --layers in turn:
@@ -16,6 +17,10 @@ processes does not enter them; alternating the trees pass by pass spreads what i
 ratios. `--competitor` runs one `while True: pass` Python process at `--competitor-nice` for the
 whole comparison: what a shared core does to each tree's two threads. Prints per tree the ratios of
 all its rounds (median, min-max) and the load averages; `--json` keeps every round.
+
+`--compile` instead measures the parallel step's first compilation: every tree at the same time
+(so under the same load), each in its own process with an empty Numba cache, builds a 125-sphere
+frictional gas with `parallel=True` and runs two steps; printed: that process's CPU time.
 """
 
 from __future__ import annotations
@@ -30,6 +35,40 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+
+
+COMPILE = r"""
+import time
+c0 = time.process_time()
+import numpy as np
+import dem
+rng = np.random.default_rng(0)
+g = np.stack(np.meshgrid(*[np.arange(5)] * 3, indexing="ij"), -1).reshape(-1, 3)
+x = g * 2.6e-3 + 1.5e-3
+mat = dem.Material(E=210e9, nu=0.27, rho=7850.0, mu=0.3)
+p = dem.Particles.from_positions(x, rng.uniform(0.75e-3, 1.25e-3, len(x)), mat, v=rng.normal(0.0, 3.0, x.shape))
+sim = dem.Simulation(p, dem.Walls.box([0, 0, 0], [4 * 2.6e-3 + 3e-3] * 3, mu=0.2), mat, parallel=True)
+sim.run(2)
+print(time.process_time() - c0)
+"""
+
+
+def compile_times(trees) -> None:
+    """Process CPU of a first parallel run with an empty Numba cache, every tree at the same time."""
+    with tempfile.TemporaryDirectory() as tmp:
+        procs = []
+        for k, t in enumerate(trees):
+            env = dict(os.environ, PYTHONPATH=str(t), NUMBA_NUM_THREADS="2", NUMBA_CACHE_DIR=f"{tmp}/{k}")
+            env.setdefault("NUMBA_THREADING_LAYER", "workqueue")
+            procs.append(subprocess.Popen([sys.executable, "-c", COMPILE], env=env, cwd=t, stdout=subprocess.PIPE,
+                                          stderr=subprocess.PIPE, text=True))
+        load0 = os.getloadavg()[0]
+        for t, proc in zip(trees, procs):
+            out, err = proc.communicate()
+            if proc.returncode != 0:
+                raise SystemExit(f"{t}: {err[-2000:]}")
+            print(f"  {t}: first parallel run {float(out.split()[-1]):.1f} s CPU", flush=True)
+        print(f"  load {load0:.1f} at the start, {os.getloadavg()[0]:.1f} at the end")
 
 
 def _bench(tree: Path, layer: str, args, cache: Path) -> dict:
@@ -63,6 +102,7 @@ def main(argv=None):
     parser.add_argument("--competitor-nice", type=int, default=10, help="its niceness (default 10)")
     parser.add_argument("--numba-cache", type=Path, default=Path(tempfile.gettempdir()) / "beamdamp-tree-caches")
     parser.add_argument("--json", type=Path, help="write every round here (refuses to overwrite)")
+    parser.add_argument("--compile", action="store_true", help="measure the first compilation instead")
     args = parser.parse_args(argv)
     if min(args.passes, args.rounds, args.steps) < 1:
         raise SystemExit("--passes, --rounds, --steps must be >= 1")
@@ -72,6 +112,9 @@ def main(argv=None):
     for t in trees:
         if not (t / "benchmarks" / "bench_dem_parallel.py").is_file():
             raise SystemExit(f"--trees: {t} has no benchmarks/bench_dem_parallel.py")
+    if args.compile:
+        compile_times(trees)
+        return 0
     competitor = None
     if args.competitor:
         competitor = subprocess.Popen([sys.executable, "-c", "while True: pass"],

@@ -137,6 +137,22 @@ def test_parallel_chunks_match_serial(yade):
         assert np.allclose(d, ref[3], rtol=1e-13, atol=0.0)
 
 
+@pytest.mark.parametrize("given", [None, "ACTIVE"])
+def test_openmp_threads_sleep_at_joins_unless_told(given):
+    """import dem makes libgomp's waiting threads sleep (OMP_WAIT_POLICY=PASSIVE) before numba can
+    load the OpenMP layer; a policy already set is kept."""
+    import os
+    import subprocess
+    import sys
+
+    env = {k: v for k, v in os.environ.items() if k != "OMP_WAIT_POLICY"}
+    if given is not None:
+        env["OMP_WAIT_POLICY"] = given
+    code = "import os, dem; print(os.environ['OMP_WAIT_POLICY'])"
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == (given or "PASSIVE")
+
+
 def test_chunk_rows_balance_pairs():
     from dem.kernels import chunk_rows
 

@@ -54,16 +54,16 @@ from dem.runfolder import (
 #: alone would make the servo crawl. Two caps: e_dot_max L / 2 with e_dot_max = I_p sqrt(P_target /
 #: rho) / (2 r_mean), and the speed at which K_EMT (an upper bound) would close half the error in
 #: one update, so that a packing that suddenly stiffens cannot overshoot. A round ends when
-#: the pressure has settled (:func:`settled`) or at |P - P_target| <= servo_tol P_target with the jammed
-#: grains' E_kin <= 1000 relax_tol E_el at three successive updates; then the walls stop and the
-#: packing relaxes.
+#: the pressure has settled and the network is quiet (:func:`settled`, :data:`SETTLE_EKIN`) or at
+#: |P - P_target| <= servo_tol P_target with the jammed grains' E_kin <= 1000 relax_tol E_el at three
+#: successive updates; then the walls stop and the packing relaxes.
 SERVO_GAIN = 0.3
 #: The servo round's settling test (:func:`settled`), over a window of SETTLE_TRANSITS
 #: compression-wave transits of the box (at least SETTLE_MIN_UPDATES updates, so that the walls' P,
 #: which rings at the transit time, is averaged): the mean P within servo_tol of the target, the
 #: means of the window's two halves within servo_tol of each other (no drift), and their mean Z of
 #: the non-rattlers within SETTLE_DZ (the network no longer rearranges). The relaxation at fixed
-#: walls that follows keeps E_kin(jammed) <= relax_tol E_el. Why not E_kin / E_el: a frictionless servo
+#: walls that follows keeps E_kin(jammed) <= relax_tol E_el. Why not E_kin / E_el <= 1e-3 alone: a frictionless servo
 #: compaction near jamming creeps, its kinetic energy is that of the jammed grains' non-affine
 #: rearrangements, not of rattlers (glass, 30 kPa, N = 8000, servo step 292 319: E_kin(jammed)
 #: 0.048 E_el, the rattlers' 1.6e-2 E_el, the affine part 1.6e-4 E_el), and the walls' drive adds
@@ -71,6 +71,23 @@ SERVO_GAIN = 0.3
 #: N^(2/3): the 10^-3 exit that N = 1000 meets (after 441 000 steps) N = 8000 never met.
 SETTLE_TRANSITS = 5.0
 SETTLE_DZ = 0.02
+#: ... and the window's mean E_kin(jammed) / E_el at most SETTLE_EKIN: a pressure steady over the
+#: window is not a converged packing. The frictionless network keeps creeping at the target P for
+#: ~10^5 steps after the pressure first settles (glass, 30 kPa, N = 1000: phi 0.579 -> 0.588, Z
+#: without rattlers 4.7 -> 5.1, E_kin(jammed) / E_el 0.1 -> 0.01), and the friction switched on for
+#: the relaxation freezes whatever structure it has reached: a packing that left at the first
+#: settling window (E_kin(jammed) ~ 0.15 E_el) sheared 8-11 % softer than one held until the
+#: network was quiet, more than the seed scatter; G_secant(1e-5) converged (to the seed scatter)
+#: once E_kin(jammed) fell to ~1e-2 E_el (docs/material-from-grains.md, the preparation's length).
+SETTLE_EKIN = 1e-2
+#: The window's E_kin / E_el is measured only within SETTLE_NEAR of the target (two contact sweeps
+#: and a rattler peel per update); farther off the record is UNMEASURED (finite, so that the
+#: checkpoint's JSON stays standard), which no window settles on.
+SETTLE_NEAR = 0.1
+UNMEASURED = 1.0e9
+#: Successive updates at |P - P_target| <= servo_tol with E_kin(jammed) <= 1000 relax_tol E_el
+#: that also end a round (the energy exit).
+SERVO_QUIET_UPDATES = 3
 #: The settling window's least length in servo updates (4000 steps): in a small box 5 transits are a
 #: few hundred steps, too short to see the network's creep (40 grains: Z without rattlers still
 #: rising 2.6 -> 2.8 over 6000 steps at the target P, an exit there left a loose packing).
@@ -97,7 +114,7 @@ SERVO_LAW = ("constant-speed compression to phi = 0.40, then isotropic wall serv
              "[1e-3, 1] K_EMT, t_w = L / sqrt(K_EMT / (phi rho)), |v| <= I_p sqrt(P_target/rho) L / (4 r_mean) and "
              "<= the speed closing half the error per update at K_EMT; round ends when settled (over 5 compression-wave "
              "transits t_w: mean P within servo_tol P_target, the two half-windows' mean P within servo_tol P_target "
-             "of each other, their mean Z of the non-rattlers within 0.02) or at |P - P_target| <= servo_tol P_target and "
+             "of each other, their mean Z of the non-rattlers within 0.02, their mean E_kin(jammed) <= 0.01 E_el) or at |P - P_target| <= servo_tol P_target and "
              "E_kin(jammed) <= 1000 relax_tol E_el (3 updates), then relaxation at fixed walls")
 #: Accepted |P_relaxed - P_target| / P_target of a prepared packing, and the servo rounds allowed.
 PRESSURE_TOLERANCE = 0.05
@@ -717,20 +734,26 @@ class _Driver:
                     d["dt_reductions"] = d.get("dt_reductions", 0) + 1
             err = (P - P_target) / P_target
             # the count of successive good updates and the settling window travel in checkpoints, so a
-            # resumed servo repeats; the energies (two contact sweeps and a rattler peel) only once the
-            # pressure is there
-            ok = abs(err) <= inp.servo_tol
-            if ok:
+            # resumed servo repeats; the energies (two contact sweeps and a rattler peel) only near the
+            # target pressure (elsewhere the record's E_kin / E_el is UNMEASURED: the window cannot settle)
+            quiet = UNMEASURED
+            if abs(err) <= SETTLE_NEAR:
                 e_kin, e_el = _jammed_energies(sim)
-                ok = e_kin <= 1000.0 * inp.relax_tol * e_el
+                quiet = min(e_kin / e_el, UNMEASURED) if e_el > 0.0 else UNMEASURED
+            ok = abs(err) <= inp.servo_tol and quiet <= 1000.0 * inp.relax_tol
             d["servo_good"] = d.get("servo_good", 0) + 1 if ok else 0
             window = d.setdefault("servo_window", [])
-            window.append([float(P), _z_no_rattlers(sim)])
+            if window and len(window[0]) != 3:  # a checkpoint of a version whose records had no E_kin
+                window.clear()
+            window.append([float(P), _z_no_rattlers(sim), float(quiet)])
             t_w = _servo_scales(inp, d["volume_spheres"] / float(np.prod(sides)), P_target, float(sides.mean()))[1]
             records = _settle_records(t_w, SERVO_EVERY * sim.dt, SETTLE_MIN_UPDATES)
             del window[:-records]
-            if d["servo_good"] >= 3 or settled(window, inp.servo_tol, P_target, records):
-                d["servo_exit"] = "E_kin(jammed) <= 1000 relax_tol E_el" if d["servo_good"] >= 3 else "settled"
+            if d["servo_good"] >= SERVO_QUIET_UPDATES or settled(window, inp.servo_tol, P_target, records):
+                d["servo_exit"] = ("E_kin(jammed) <= 1000 relax_tol E_el" if d["servo_good"] >= SERVO_QUIET_UPDATES
+                                   else "settled")
+                measured = [rec[2] for rec in window if rec[2] < UNMEASURED]
+                d["servo_exit_E_kin_over_E_el"] = float(np.mean(measured)) if measured else None
                 break
             if sim.step - start >= max_steps:
                 e_kin, e_el = _jammed_energies(sim)
@@ -1139,15 +1162,19 @@ def _jammed_energies(sim) -> tuple[float, float]:
 
 
 def settled(window, tol: float, target: float | None, records: int) -> bool:
-    """Whether a pressure has settled over ``window``, a list of (P, Z_no_rattlers) records oldest
-    first (:data:`SETTLE_TRANSITS`): at least ``records`` records, the mean P of the window's two
-    halves within tol P_ref of each other (no drift) and their mean Z within SETTLE_DZ (the network
-    no longer rearranges); with a ``target`` (Pa, the servo's) also |mean P - target| <= tol target
-    and P_ref = target, else P_ref = the window's mean P (a relaxation at fixed walls).
+    """Whether a pressure has settled over ``window``, a list of (P, Z_no_rattlers[, E_kin / E_el])
+    records oldest first (:data:`SETTLE_TRANSITS`): at least ``records`` records, the mean P of the
+    window's two halves within tol P_ref of each other (no drift) and their mean Z within SETTLE_DZ
+    (the network no longer rearranges); with a ``target`` (Pa, the servo's) also |mean P - target|
+    <= tol target and P_ref = target, else P_ref = the window's mean P (a relaxation at fixed walls);
+    records with a third column (the servo's: the jammed grains' kinetic over elastic energy) also
+    need its window mean <= SETTLE_EKIN (the frictionless network has stopped creeping).
 
     >>> settled([[30e3, 5.0], [30.1e3, 5.02], [29.9e3, 5.0], [30e3, 5.01]], 0.01, 30e3, 4)
     True
     >>> settled([[29e3, 5.0], [29.5e3, 5.0], [30.5e3, 5.0], [31e3, 5.0]], 0.01, 30e3, 4)  # drifts 6 %
+    False
+    >>> settled([[30e3, 5.0, 0.1], [30.1e3, 5.02, 0.1], [29.9e3, 5.0, 0.1], [30e3, 5.01, 0.1]], 0.01, 30e3, 4)
     False
     """
     if len(window) < max(records, 2):
@@ -1157,6 +1184,8 @@ def settled(window, tol: float, target: float | None, records: int) -> bool:
     mean = float(w[:, 0].mean())
     ref = target if target is not None else mean
     if not ref > 0.0 or (target is not None and abs(mean - target) > tol * target):
+        return False
+    if w.shape[1] > 2 and not float(w[:, 2].mean()) <= SETTLE_EKIN:
         return False
     return bool(abs(second[:, 0].mean() - first[:, 0].mean()) <= tol * ref
                 and abs(second[:, 1].mean() - first[:, 1].mean()) <= SETTLE_DZ)

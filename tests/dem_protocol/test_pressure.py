@@ -208,6 +208,26 @@ def test_settled_needs_the_target_no_drift_and_a_still_network():
     assert not settled(np.c_[falling, z[:40]].tolist(), 1e-4, None, 40)
 
 
+def test_settled_waits_for_the_network_to_stop_creeping():
+    """The servo's window also carries E_kin(jammed) / E_el: a pressure at the target, steady, with Z
+    steady, is not settled while the frictionless network still creeps (glass, 30 kPa, N = 1000:
+    E_kin(jammed) ~ 0.15 E_el where session 8's rule, P and Z only, ended the servo; that packing
+    sheared 8-11 % softer than one held until E_kin(jammed) ~ 1e-2 E_el, docs/material-from-grains.md).
+    The pre-quiet rule, which read only P and Z, passes this history."""
+    from dem.protocol import SETTLE_EKIN, UNMEASURED, settled
+
+    rng = np.random.default_rng(1)
+    P = 30e3 * (1.0 + 0.03 * np.sin(np.arange(200) * 2 * np.pi / 23))
+    z = 4.78 + 0.005 * rng.standard_normal(200)
+    creeping = 0.15 * (1.0 + 0.3 * rng.random(200))  # measured at the first settling window
+    assert settled(np.c_[P, z].tolist(), 0.01, 30e3, 200)  # P and Z alone: the old rule's verdict
+    assert not settled(np.c_[P, z, creeping].tolist(), 0.01, 30e3, 200)
+    quiet = 0.5 * SETTLE_EKIN * (1.0 + 0.3 * rng.random(200))
+    assert settled(np.c_[P, z, quiet].tolist(), 0.01, 30e3, 200)
+    far = np.r_[np.full(100, UNMEASURED), quiet[:100]]  # E_kin not measured while P was far from the target
+    assert not settled(np.c_[P, z, far].tolist(), 0.01, 30e3, 200)
+
+
 def test_cost_estimate_counts_the_servo_and_the_quasi_static_period():
     """Against the measured N = 1000 glass run at 30 kPa (docs/dem-protocol.md: 518 769 steps in all,
     a shear period of 23 000 steps of 2.552e-7 s): the estimate within 2x of the steps (it was 4.6x

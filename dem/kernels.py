@@ -293,7 +293,8 @@ def pair_forces_parallel(x, v, w, r, start, js, xi, f, tq, Estar, Gstar, slip, d
     chunk). Deterministic for a given T; T = 1 is the serial kernel, bit for bit. (The step does
     not call it: it adds the buffers in its per-sphere pass, :func:`sphere_pass_parallel`.)"""
     rows = chunk_rows(start, fb.shape[0] + 1)
-    diss, _ = scatter_parallel(x, v, w, r, start, js, xi, f, tq, fb, tb, rows, Estar, Gstar, slip, dt_inc, False)
+    diss, _ = scatter_parallel(x, v, w, r, start, js, xi, f, tq, fb, tb, rows, Estar, Gstar, slip, dt_inc,
+                               np.bool_(False))
     if fb.shape[0] > 0:
         _add_chunks(fb, tb, f, tq, rows)
     return diss
@@ -468,7 +469,8 @@ def pair_forces_serial_yade(x, v, w, r, start, js, fs, f, tq, Estar, Gstar, mu, 
 def pair_forces_parallel_yade(x, v, w, r, start, js, fs, f, tq, Estar, Gstar, mu, dt_inc, fb, tb):
     """:func:`pair_forces_parallel` with Yade's conventions. Returns (D_slip, D_nc) of this update (J)."""
     rows = chunk_rows(start, fb.shape[0] + 1)
-    diss, dnc = scatter_parallel(x, v, w, r, start, js, fs, f, tq, fb, tb, rows, Estar, Gstar, mu, dt_inc, True)
+    diss, dnc = scatter_parallel(x, v, w, r, start, js, fs, f, tq, fb, tb, rows, Estar, Gstar, mu, dt_inc,
+                                 np.bool_(True))
     if fb.shape[0] > 0:
         _add_chunks(fb, tb, f, tq, rows)
     return diss, dnc
@@ -504,8 +506,10 @@ def scatter_parallel(x, v, w, r, start, js, hist, f, tq, fb, tb, rows, Estar, Gs
     nchunks = rows.shape[0] - 1
     dc = np.zeros((nchunks, 2))
     for c in prange(nchunks):
-        d0, d1 = _scatter_chunk(c, rows, x, v, w, r, start, js, hist, f, tq, fb, tb, Estar, Gstar, law, dt_inc,
-                                yade)
+        # np.int64: numba types the prange index int64 in the parent and uint64 in the outlined
+        # loop, which compiled the whole pair kernel (both conventions) twice
+        d0, d1 = _scatter_chunk(np.int64(c), rows, x, v, w, r, start, js, hist, f, tq, fb, tb, Estar, Gstar, law,
+                                dt_inc, yade)
         dc[c, 0] = d0
         dc[c, 1] = d1
     diss = 0.0
@@ -942,8 +946,10 @@ def compute_forces_parallel(g, pairs, walls, par, dt_inc):
     rows = chunk_rows(pairs.start, pairs.fb.shape[0] + 1)
     diss, dnc = scatter_parallel(g.x, g.v, g.w, g.r, pairs.start, pairs.js, pairs.xi, g.f, g.tq, pairs.fb, pairs.tb,
                                  rows, par.Estar, par.Gstar, _pair_law(par), dt_inc, par.yade)
-    dw, power, dncw, _, _, _ = sphere_pass_parallel(g, walls, par, pairs, rows, dt_inc, 0.0, 0.0, True, False,
-                                                    False)
+    # the flags as np.bool_: a literal True/False is part of the signature, and each combination
+    # compiled the pass again
+    dw, power, dncw, _, _, _ = sphere_pass_parallel(g, walls, par, pairs, rows, dt_inc, 0.0, 0.0, np.bool_(True),
+                                                    np.bool_(False), np.bool_(False))
     return diss + dw, power, dnc + dncw
 
 
@@ -1134,7 +1140,8 @@ def run_steps_parallel(n_steps, dt, g, pairs, walls, par, acc, counters):
     half_skin2 = 0.25 * par.skin * par.skin
     law = _pair_law(par)
     rows = chunk_rows(pairs.start, pairs.fb.shape[0] + 1)
-    _, _, _, _, work, dmax2 = sphere_pass_parallel(g, walls, par, pairs, rows, dt, h, dt, False, False, True)
+    _, _, _, _, work, dmax2 = sphere_pass_parallel(g, walls, par, pairs, rows, dt, h, dt, np.bool_(False),
+                                                   np.bool_(False), np.bool_(True))
     for s in range(n_steps):
         acc[2] -= work
         acc[0] = (counters[0] + 1) * dt
@@ -1147,8 +1154,8 @@ def run_steps_parallel(n_steps, dt, g, pairs, walls, par, acc, counters):
         wall_geometry(acc[0], walls)
         diss, dnc = scatter_parallel(g.x, g.v, g.w, g.r, pairs.start, pairs.js, pairs.xi, g.f, g.tq, pairs.fb,
                                      pairs.tb, rows, par.Estar, par.Gstar, law, dt, par.yade)
-        dw, power, dncw, work2, work, dmax2 = sphere_pass_parallel(g, walls, par, pairs, rows, dt, h, dt, True, True,
-                                                                   s + 1 < n_steps)
+        dw, power, dncw, work2, work, dmax2 = sphere_pass_parallel(g, walls, par, pairs, rows, dt, h, dt,
+                                                                   np.bool_(True), np.bool_(True), s + 1 < n_steps)
         if par.yade:
             acc[5] += dnc + dncw
         acc[1] += diss + dw

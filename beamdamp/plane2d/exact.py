@@ -193,7 +193,7 @@ def additive_compound(A: np.ndarray) -> np.ndarray:
     """A^[2] of a stack of 4 x 4 matrices (..., 4, 4) -> (..., 6, 6), on the bivector basis
     e_i ^ e_j, (i, j) in (01, 02, 03, 12, 13, 23): (A^[2])_(ij),(kl) = A_ik d_jl - A_il d_jk +
     A_jl d_ik - A_jk d_il, the derivative of Y = y1 ^ y2 when y' = A y. exp(A^[2]) is the second
-    compound of exp(A): its (ij),(kl) entry the minor det exp(A)[[i, j]][:, [k, l]].
+    compound of exp(A): its (ij),(kl) entry the minor ``det(expm(A)[[i, j]][:, [k, l]])``.
 
     Example: ``additive_compound(np.eye(4))`` -> 2 * np.eye(6)."""
     return np.einsum("IJab,...ab->...IJ", _COMPOUND, A)

@@ -160,7 +160,7 @@ class ProgressBar(Recorder):
 
         scheme = "energy_consistent" if run.nm.scheme.discrete_gradient else "hht"
         if run.nm.compiled and not transient.kernels_cached(scheme=scheme):
-            print("transient: compiling kernels (first run, ~30 s)", file=sys.stderr, flush=True)
+            print("transient: compiling kernels (first run, ~15 s)", file=sys.stderr, flush=True)
         self.bar = Progress(run.n_steps, "transient", "step", initial=run.step)
 
     def record(self, run, first: int, last: int) -> None:

@@ -379,7 +379,7 @@ def test_first_run_says_it_compiles(tmp_path, capsys, monkeypatch):
     assert transient.kernels_cached(cache)
     monkeypatch.setattr(transient, "kernels_cached", lambda **scheme: False)
     beamdamp.run(small_scene(decay_analysis(progress=True)), tmp_path / "out")
-    assert "compiling kernels (first run, ~30 s)" in capsys.readouterr().err
+    assert "compiling kernels (first run, ~15 s)" in capsys.readouterr().err
     beamdamp.run(small_scene(decay_analysis(progress=False)), tmp_path / "quiet")
     assert "compiling" not in capsys.readouterr().err
 

@@ -470,6 +470,9 @@ def test_any_transient_scene_gives_finite_accounts_or_one_line(tmp_path_factory,
     # A checkpoint costs ~20 ms (an atomic, synced write): every step of a 1e4-step run is minutes.
     checkpoint, lengthened = analysis.get("checkpoint_every"), {"duration", "time_step", "steps_per_period"}
     assume(not (_number(checkpoint) and 0 < checkpoint < 100 and lengthened & {path for path, _ in changes}))
+    # A strict error_tol halves every step up to 8 times (256 Python-driven substeps a step): 1e-6 took 86 s.
+    error_tol = analysis.get("error_tol")
+    assume(not (_number(error_tol) and 0 < error_tol < 1e-3))
     work = tmp_path_factory.mktemp("prop")
     try:
         scene = write_scene(work / "s.toml", small_scene(analysis))

@@ -2,6 +2,7 @@
 
     python benchmarks/bench_dem_parallel.py --n 8000 --steps 300 --rounds 5
     python benchmarks/bench_dem_parallel.py --n 8000 --json /tmp/bench_parallel.json
+    python benchmarks/bench_dem_parallel.py --n 8000 --ceiling --rounds 5   # what two cores can give
 
 Three simulations of the same packing (bench_dem.make_packing, sheared as in
 compare_liggghts.start_shear): `parallel=False`, and `parallel=True` run on 1 and on `--threads`
@@ -20,6 +21,14 @@ parallel regions per step); the phases that stay serial in the parallel variant 
 neighbour-list build, the wall planes) bound its speed-up (Amdahl), printed as
 1 / (s + (1 - s) / T) from their share s of the one-thread parallel step. On T threads only the wall
 column means anything (the other threads' CPU is not this thread's), and only on an idle machine.
+
+`--ceiling` measures instead what the machine's two cores give this very workload with no
+threading at all: two processes each run the serial variant on their own copy of the packing,
+in rounds that alternate one process alone (the other blocked on a semaphore) and both at once.
+ceiling = t_alone (1/t_A + 1/t_B): the throughput of two independent serial runs over one, i.e.
+the two-thread speed-up a perfectly parallel step could reach here (shared caches, memory
+bandwidth and the host's scheduling of the two virtual CPUs included; 2.0 on two free physical
+cores). The parallel step's two-thread ratio is to be read against it, not against 2.
 """
 
 from __future__ import annotations
@@ -242,6 +251,49 @@ def print_profile(prof: dict, threads: int) -> None:
           f"Amdahl bound on {threads} threads {prof['amdahl_speedup_bound']:.2f}x", flush=True)
 
 
+def _ceiling_worker(packing: str, steps: int, rounds: int, index: int, barrier, queue) -> None:
+    import dem
+
+    sim = dem.Simulation.load_checkpoint(Path(packing), parallel=False)
+    compare_liggghts.start_shear(sim, compare_liggghts.shear_omega(sim))
+    sim.run(100)
+    for k in range(rounds):
+        barrier.wait()
+        if k % 2 == index:  # alone: the partner waits at the next barrier
+            t0 = time.perf_counter()
+            sim.run(steps)
+            queue.put(("alone", k, index, time.perf_counter() - t0))
+        barrier.wait()
+        t0 = time.perf_counter()
+        sim.run(steps)
+        queue.put(("pair", k, index, time.perf_counter() - t0))
+
+
+def ceiling(packing: Path, steps: int, rounds: int) -> dict:
+    """Two serial processes, alone and side by side: the two-core ceiling of this workload."""
+    import multiprocessing as mp
+
+    ctx = mp.get_context("spawn")
+    barrier, queue = ctx.Barrier(2), ctx.Queue()
+    procs = [ctx.Process(target=_ceiling_worker, args=(str(packing), steps, rounds, i, barrier, queue))
+             for i in (0, 1)]
+    for p in procs:
+        p.start()
+    times = [queue.get() for _ in range(3 * rounds)]
+    for p in procs:
+        p.join()
+    rows = []
+    for k in range(rounds):
+        alone = next(t for kind, kk, _, t in times if kind == "alone" and kk == k)
+        pair = [t for kind, kk, _, t in times if kind == "pair" and kk == k]
+        rows.append(dict(round=k, alone=alone, pair=pair, ceiling=alone * sum(1.0 / t for t in pair)))
+        print(f"  round {k}: alone {alone:.2f} s, side by side {pair[0]:.2f} / {pair[1]:.2f} s: "
+              f"ceiling {rows[-1]['ceiling']:.2f}x  (load {os.getloadavg()[0]:.1f})", flush=True)
+    c = [r["ceiling"] for r in rows]
+    return dict(steps=steps, rounds=rows, ceiling_median=statistics.median(c), ceiling_min=min(c),
+                ceiling_max=max(c))
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--n", type=int, nargs="+", default=[8000], help="particle counts (cubes)")
@@ -253,6 +305,8 @@ def main(argv=None):
     parser.add_argument("--phi", type=float, default=0.66)
     parser.add_argument("--cache", type=Path, default=Path(tempfile.gettempdir()) / "beamdamp-bench-dem")
     parser.add_argument("--json", type=Path, help="write the figures here (refuses to overwrite)")
+    parser.add_argument("--ceiling", action="store_true",
+                        help="measure the two-core ceiling (two serial processes) instead of the variants")
     args = parser.parse_args(argv)
     if args.steps < 1 or args.rounds < 1 or args.threads < 1:
         raise SystemExit("--steps, --rounds, --threads must be >= 1")
@@ -267,6 +321,13 @@ def main(argv=None):
                   uptime_before=os.getloadavg(), cases=[])
     for n in args.n:
         packing = compare_liggghts.cached_packing(n, args.phi, args.cache)
+        if args.ceiling:
+            print(f"N = {n}: two-core ceiling, {args.rounds} rounds of {args.steps} serial steps", flush=True)
+            res = ceiling(packing, args.steps, args.rounds)
+            print(f"  ceiling {res['ceiling_median']:.2f}x (median; {res['ceiling_min']:.2f}-"
+                  f"{res['ceiling_max']:.2f})", flush=True)
+            report["cases"].append(res)
+            continue
         print(f"N = {n}: {args.rounds} rounds of {args.steps} shear steps per variant", flush=True)
         res = interleaved(packing, args.steps, args.rounds, args.threads)
         print("  " + json.dumps({k: round(v, 3) for k, v in res["summary"].items()}), flush=True)

@@ -110,6 +110,25 @@ def _dphi(a: np.ndarray, ea: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return np.where(inf, 0.0, d1), np.where(inf, 0.0, dg)
 
 
+def _exponential_step(s0: np.ndarray, de: np.ndarray, a: np.ndarray, G_D: float) -> tuple:
+    """One exact n_D = 1 step over the straight increment ``de`` from ``s0`` at a = G_D Delta gamma_eq / c
+    (inf allowed): (s1, s_mean, v_end, v_mean, ea, phi1) with v = d s / d a at fixed s0 and de,
+
+        s1 = exp(-a) s0 + 2 G_D phi1(a) de,   s_mean = phi1(a) s0 + 2 G_D g(a) de,
+
+    so d s1 = exp(-a) d s0 + 2 G_D phi1 d(de) + v_end da and d s_mean = phi1 d s0 + 2 G_D g d(de) +
+    v_mean da (v = 0 where a = inf)."""
+    ea, phi1, g = _phi(a)
+    finite = np.isfinite(a)
+    d1, dgd = _dphi(np.where(finite, a, 0.0), np.where(finite, ea, 1.0))
+    d1, dgd = np.where(finite, d1, 0.0), np.where(finite, dgd, 0.0)
+    s1 = ea[..., None] * s0 + (2.0 * G_D * phi1)[..., None] * de
+    s_mean = phi1[..., None] * s0 + (2.0 * G_D * g)[..., None] * de
+    v_end = -ea[..., None] * s0 + (2.0 * G_D * d1)[..., None] * de
+    v_mean = d1[..., None] * s0 + (2.0 * G_D * dgd)[..., None] * de
+    return s1, s_mean, v_end, v_mean, ea, phi1, g
+
+
 def dahl_tensor_increment(s0: np.ndarray, de: np.ndarray, G_D: float, c: float) -> TensorIncrement:
     """Exact update of the tensor Dahl element (n_D = 1) over the straight deviatoric increment
     ``de`` (..., 4) from the stress ``s0`` (..., 4) (Pa), slope ``G_D`` (Pa), friction limit ``c``
@@ -120,9 +139,7 @@ def dahl_tensor_increment(s0: np.ndarray, de: np.ndarray, G_D: float, c: float) 
     moving = dg > 0.0
     with np.errstate(divide="ignore", invalid="ignore"):
         a = np.where(moving, G_D * dg / c, 0.0) if c > 0.0 else np.where(moving, np.inf, 0.0)
-    ea, phi1, g = _phi(a)
-    s1 = ea[..., None] * s0 + (2.0 * G_D * phi1)[..., None] * de
-    s_mean = phi1[..., None] * s0 + (2.0 * G_D * g)[..., None] * de
+    s1, s_mean, v_end, v_mean, _, phi1, g = _exponential_step(s0, de, a, G_D)
     if c <= 0.0:          # the element carries nothing: its stored energy is released at once
         s1 = np.zeros_like(s1)
         s_mean = np.where(moving[..., None], 0.0, s0)
@@ -131,11 +148,9 @@ def dahl_tensor_increment(s0: np.ndarray, de: np.ndarray, G_D: float, c: float) 
     # da = (G_D / c) 2 (W de) . d(de) / Delta gamma_eq
     with np.errstate(divide="ignore", invalid="ignore"):
         q = np.where(moving[..., None] & (c > 0.0), (2.0 * G_D / c) * de * _W / dg[..., None], 0.0)
-    d1, dgd = _dphi(a, ea)
     if c > 0.0:
-        mean = (np.where(moving, 2.0 * G_D * g, G_D), d1[..., None] * s0 + (2.0 * G_D * dgd)[..., None] * de, q)
-        end = (np.where(moving, 2.0 * G_D * phi1, 2.0 * G_D),
-               -ea[..., None] * s0 + (2.0 * G_D * d1)[..., None] * de, q)
+        mean = (np.where(moving, 2.0 * G_D * g, G_D), v_mean, q)
+        end = (np.where(moving, 2.0 * G_D * phi1, 2.0 * G_D), v_end, q)
     else:
         zero = np.zeros_like(dg)
         mean = (np.where(moving, 0.0, G_D), np.zeros_like(de), q)
@@ -202,13 +217,8 @@ def dahl_tensor_increment_pressure(s0: np.ndarray, de: np.ndarray, G_D: float, m
         a_f = np.where(finite, a, 0.0)
         da_dg = np.where(live, G_D / (m * safe_c), 0.0)
         da_dp = np.where(live & (p0 + th * (p1 - p0) > 0.0), -a_f * th * mu_D / safe_c, 0.0)
-        ea, phi1, g = _phi(a)
-        d1, dgd = _dphi(a_f, np.where(finite, ea, 1.0))
-        d1, dgd = np.where(finite, d1, 0.0), np.where(finite, dgd, 0.0)
-        # s_k = ea s + 2 G_D phi1 dem,  mean_k = phi1 s + 2 G_D g dem (dahl_tensor_increment's formulas)
-        v_end = -ea[..., None] * s + (2.0 * G_D * d1)[..., None] * dem
-        v_mean = d1[..., None] * s + (2.0 * G_D * dgd)[..., None] * dem
-        mean_k = phi1[..., None] * s + (2.0 * G_D * g)[..., None] * dem
+        # s_k = ea s + 2 G_D phi1 dem,  mean_k = phi1 s + 2 G_D g dem: dahl_tensor_increment's step
+        s_k, mean_k, v_end, v_mean, ea, phi1, g = _exponential_step(s, dem, a, G_D)
         acc += mean_k / m
         mA += (phi1 * A + 2.0 * G_D * g / m) / m
         mBg += (phi1[..., None] * Bg + v_mean * da_dg[..., None]) / m
@@ -216,7 +226,7 @@ def dahl_tensor_increment_pressure(s0: np.ndarray, de: np.ndarray, G_D: float, m
         A = ea * A + 2.0 * G_D * phi1 / m
         Bg = ea[..., None] * Bg + v_end * da_dg[..., None]
         Bp = ea[..., None] * Bp + v_end * da_dp[..., None]
-        s = ea[..., None] * s + (2.0 * G_D * phi1)[..., None] * dem
+        s = s_k
         # a released substep (c = 0) at rest keeps s (dahl_tensor_increment's convention)
     dpsi = (contract(s, s) - contract(s0, s0)) / (4.0 * G_D)
     diss = contract(acc, de) - dpsi

@@ -19,7 +19,7 @@ import pytest
 
 from constitutive import DahlLaw
 from constitutive.continuum import (contract, dahl_tensor_increment, dahl_tensor_increment_pressure,
-                                    deviator_plane_strain)
+                                    deviator_plane_strain, equivalent_increment)
 from constitutive.pressure import stress_under_pressure
 
 import beamdamp
@@ -197,6 +197,29 @@ def test_pressure_dahl_tensor_element_tangents_and_its_constant_pressure_limit()
                 fd = 0.5 * (plus[k] - minus[k])
                 assert np.linalg.norm(fd - (alpha * h + b * (q @ h) + b_p * hp)) < 1e-6 * np.linalg.norm(fd)
         s = fixed.s1
+
+
+def test_pressure_dahl_tensor_substeps_at_constant_pressure_compose_to_the_exact_step():
+    # the exact solution along a straight path is a semigroup: m substeps of de/m at one friction
+    # limit are the single exact step over de (to round-off of c); one substep is the same code path
+    rng = np.random.default_rng(11)
+    G_D, mu_D, P = 40e6, 0.14, 3e4
+    c = mu_D * P
+    s = np.zeros(4)
+    for _ in range(100):
+        de = rng.normal(size=4) * 10 ** rng.uniform(-7, -4)
+        de[:3] -= de[:3].mean()
+        exact = dahl_tensor_increment(s, de, G_D, c)
+        one = dahl_tensor_increment_pressure(s, de, G_D, mu_D, P, P, 1)
+        assert all(np.array_equal(x, y) for x, y in zip(exact[:3], one[:3]))
+        for m in (3, 8):
+            r = dahl_tensor_increment_pressure(s, de, G_D, mu_D, P, P, m)
+            assert np.max(np.abs(r.s1 - exact.s1)) < 2e-15 * c
+            assert np.max(np.abs(r.s_mean - exact.s_mean)) < 2e-15 * c
+            # D = work - Delta psi: to the round-off of psi_D = s:s / 4 G_D and of c Delta gamma_eq
+            scale = (contract(s, s) + contract(exact.s1, exact.s1)) / (4 * G_D) + c * equivalent_increment(de)
+            assert abs(r.dissipation - exact.dissipation) < 1e-14 * scale
+        s = exact.s1
 
 
 def _coupled_decay(law, K, amplitude, coupled, periods=1):

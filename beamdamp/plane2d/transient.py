@@ -72,14 +72,19 @@ _LOCAL_ITERATIONS, _LOCAL_RTOL = 30, 1e-13
 # at 100 steps per period p moves by ~6 % of its swing per step; 2 substeps are measured against 8
 # in docs/plane2d.md (Transient, pressure coupling)
 PRESSURE_SUBSTEPS = 2
+# a Masing/Iwan law's parameters hold at the pressure they were calibrated at: nothing in it is mu_D p
+_IWAN_NO_COUPLING = ("model.pressure_coupling = true needs a core law with a friction limit mu_D p (a Dahl law): "
+                     "a {} has none (its G_max, gamma_r hold at the calibrated pressure); set it to false")
 
 
 class TensorState(NamedTuple):
     """Committed state of the core points: engineering shear strain ``gamma`` (gamma_xz), the
     strains ``e_xx``, ``e_zz``, the Dahl deviator ``s_D`` (n_q, 4: xx, yy, zz, xz, Pa)
     the accumulated ``dissipated`` energy per volume (J/m^3), ``p_min``, the least mean stress
-    p = P0 - K tr eps each point has reached at the committed steps (Pa; granular core, else 0), and
-    ``e_yy``, the out-of-plane strain of a granular core in plane stress (0 in plane strain)."""
+    p = P0 - K tr eps each point has reached at the committed steps (Pa; granular core, else 0),
+    ``e_yy``, the out-of-plane strain of a granular core in plane stress (0 in plane strain), and
+    ``z``, the internal variables of a Masing/Iwan core (``constitutive.masing_tensor``; None
+    otherwise; its ``s_D`` is then the law's whole deviatoric stress)."""
 
     gamma: np.ndarray
     e_xx: np.ndarray
@@ -88,6 +93,7 @@ class TensorState(NamedTuple):
     dissipated: np.ndarray
     p_min: np.ndarray
     e_yy: np.ndarray
+    z: np.ndarray | None = None
 
 
 def _splu(J):
@@ -112,7 +118,9 @@ class Plane2DCore:
         from beamdamp.plane2d.granular import point_operators
 
         self.model, self.law = model, law
-        self.granular = law is not None and hasattr(law, "mu_D")
+        # a Masing/Iwan core: the tensor Iwan law of constitutive.masing_tensor (no friction limit mu_D p)
+        self.iwan = law is not None and hasattr(law, "gamma_r") and getattr(law, "hysteretic", False)
+        self.granular = law is not None and (hasattr(law, "mu_D") or self.iwan)
         self.timings = dict.fromkeys(("point_kernels", "assembly", "factorisation", "solve", "products"), 0.0)
         self.factorisations = 0
         self.M = FastCSR(model.M)
@@ -122,6 +130,14 @@ class Plane2DCore:
         self._nq = self.w.size
         if self.granular:
             self.plane_stress = model.plane == "stress"
+        if self.iwan:
+            if pressure_coupling:
+                raise ValueError(_IWAN_NO_COUPLING.format(type(law).__name__))
+            self.K = float(bulk_modulus)
+            # the law returns the whole deviatoric stress (elements and its elastic branch G_E(A))
+            self.G_E, self.P0, self.pressure_coupling, self.substeps = 0.0, 0.0, False, 0
+            self.c = float(law.backbone_discrete(law.gamma_r))     # a stress scale (plane stress's tolerance)
+        elif self.granular:
             if getattr(law, "n_D", 1.0) != 1.0 or getattr(law, "G_NL", 0.0) != 0.0:
                 raise ValueError(f"the core law's n_D = {law.n_D:g}, G_NL = {law.G_NL:g}: the plane2d transient's "
                                  "tensor Dahl element needs n_D = 1 and G_NL = 0")
@@ -129,6 +145,7 @@ class Plane2DCore:
             self.G_E, self.G_D, self.c = float(law.G_E), float(law.G_D), float(law.threshold)
             self.P0, self.mu_D = float(law.P), float(law.mu_D)
             self.pressure_coupling, self.substeps = bool(pressure_coupling), int(substeps)
+        if self.granular:
             self.Kf = FastCSR(model.stiffness(G_core=0.0))
             # the point tangents D_q (3 x 3 in eps_xx, eps_zz, gamma) as one block-diagonal matrix
             nq = self._nq
@@ -153,7 +170,12 @@ class Plane2DCore:
     def initial_state(self) -> TensorState:
         z = np.zeros(self._nq)
         p = np.full(self._nq, self.P0) if self.granular else z.copy()
-        return TensorState(z.copy(), z.copy(), z.copy(), np.zeros((self._nq, 4)), z.copy(), p, z.copy())
+        iv = None
+        if self.iwan:
+            from constitutive.masing_tensor import tensor_initial_state
+
+            iv = tensor_initial_state(self.law, self._nq)
+        return TensorState(z.copy(), z.copy(), z.copy(), np.zeros((self._nq, 4)), z.copy(), p, z.copy(), iv)
 
     def gamma(self, u: np.ndarray) -> np.ndarray:
         """Core shear strain gamma_xz at the points of the free-dof vector ``u``."""
@@ -191,6 +213,8 @@ class Plane2DCore:
         that the law held p = P0 through that swing."""
         if not self.granular:
             return {"enabled": False, "model": "elastic core: no friction limit"}, []
+        if self.iwan:
+            return {"enabled": False, "model": f"{type(self.law).__name__} core: no friction limit mu_D p"}, []
         p_min = float(state.p_min.min())
         n_off = int(np.count_nonzero(state.p_min <= 0.0))
         out = {"enabled": self.pressure_coupling,
@@ -233,6 +257,10 @@ class Plane2DCore:
 
         tr1, dev1 = deviator(exx, eyy, ezz, gam)
         p1 = self.P0 - self.K * tr1
+        if self.iwan:                     # the tensor Iwan law: the whole deviatoric stress, its internal variables
+            from constitutive.masing_tensor import tensor_increment
+
+            return tr1, dev1, p1, tensor_increment(self.law, state.z, dev0, dev1 - dev0)
         if self.pressure_coupling:        # the friction limit mu_D p at p = P0 - K tr eps along the step
             step = dahl_tensor_increment_pressure(state.s_D, dev1 - dev0, self.G_D, self.mu_D, self.P0 - self.K * tr0,
                                                   p1, self.substeps)
@@ -268,7 +296,7 @@ class Plane2DCore:
         else:       # not reached: a NaN force, which the Newton loop answers by halving the step
             tr1, dev1, p1, step = self._point_step(state, tr0, dev0, exx, np.full_like(eyy, np.nan), ezz, gam)
         trial = TensorState(gam, exx, ezz, step.s1, state.dissipated + step.dissipation, np.minimum(state.p_min, p1),
-                            eyy)
+                            eyy, step.z1 if self.iwan else None)
         self.timings["point_kernels"] += time.perf_counter() - t0
         return Kfu, (tr0, dev0), (tr1, dev1), step, trial
 
@@ -315,7 +343,13 @@ class Plane2DCore:
         from constitutive.continuum import contract, deviator
 
         tr, dev = deviator(state.e_xx, state.e_yy, state.e_zz, state.gamma)
-        psi = 0.5 * self.K * tr ** 2 + self.G_E * contract(dev, dev) + contract(state.s_D, state.s_D) / (4 * self.G_D)
+        if self.iwan:
+            from constitutive.masing_tensor import tensor_free_energy
+
+            psi = 0.5 * self.K * tr ** 2 + tensor_free_energy(self.law, state.z, dev)
+        else:
+            psi = (0.5 * self.K * tr ** 2 + self.G_E * contract(dev, dev)
+                   + contract(state.s_D, state.s_D) / (4 * self.G_D))
         return 0.5 * float(u @ (self.Kf @ u)) + float(self.w @ psi), float(self.w @ state.dissipated)
 
     def _point_tangents(self, tangent, G_el: float, scale: float) -> np.ndarray:
@@ -324,7 +358,12 @@ class Plane2DCore:
         from the deviator's tangent (alpha, b, q) of ``constitutive.continuum.TensorIncrement`` or
         (alpha, b, q, b_p) of ``PressureIncrement`` (b_p: d s / d p1, p1 = P0 - K m . eps); m =
         (1, 1, 1, 0), P the deviator map, W the tensor metric. The end (HHT): G_el = 2 G_E, scale 1;
-        the mean (energy-consistent, solver called with c_k = 1/2): G_el = G_E, scale 2."""
+        the mean (energy-consistent, solver called with c_k = 1/2): G_el = G_E, scale 2. A full
+        deviator tangent T (n_q, 4, 4), d s = T d(de) (``constitutive.masing_tensor``), gives
+        D = K m m^T + scale [G_el P^T W P + P^T W T P]."""
+        if isinstance(tangent, np.ndarray):
+            T = (_W[:, None] * tangent) @ _P4
+            return self.K * _MM4 + scale * (G_el * _PWP4 + np.einsum("ji,qjk->qik", _P4, T))
         alpha, b, q = tangent[:3]
         D = self.K * _MM4 + scale * ((G_el + np.asarray(alpha))[:, None, None] * _PWP4
                                      + ((b * _W) @ _P4)[:, :, None] * (q @ _P4)[:, None, :])
@@ -380,7 +419,10 @@ class Plane2DCore:
         force: ~1e-6 of it), the floor of the Newton residual test."""
         if self._absK is None:
             K = self.Kf.sparse
-            if self.granular:
+            if self.iwan:          # the small-strain tangent 2 G_T I of the law
+                T = np.broadcast_to(2.0 * self.law.G_T * np.eye(4), (self._nq, 4, 4)).copy()
+                K = K + self._core_stiffness(T, 0.0, 1.0)
+            elif self.granular:
                 zero = np.zeros((self._nq, 4))
                 K = K + self._core_stiffness((np.full(self._nq, 2 * self.G_D), zero, zero), 2 * self.G_E, 1.0)
             self._absK = FastCSR(abs(K))
@@ -411,18 +453,15 @@ def plane2d_core(scene, model) -> Plane2DCore:
     name = f"materials.{scene.layers['core'].material}"
     if not hasattr(law, "kernel"):
         raise ValueError(f"{name}.model = {scene.core.model!r}: " + _NO_KERNEL.format(type(law).__name__))
-    if getattr(law, "hysteretic", False) and not hasattr(law, "mu_D"):
-        raise ValueError(f"{name}.model = {scene.core.model!r}: the plane2d transient has a tensor element for "
-                         f"a Dahl law only, not for a {type(law).__name__} (its modal and frf are in plane2d; its "
-                         "transient: beam1d)")
     if hasattr(law, "mu_D") and (getattr(law, "n_D", 1.0) != 1.0 or getattr(law, "G_NL", 0.0) != 0.0):
         raise ValueError(f"{name}: n_D = {law.n_D:g}, G_NL = {law.G_NL:g}: the plane2d transient's tensor Dahl element "
                          "needs n_D = 1 and G_NL = 0 (beam1d integrates the others)")
     coupled = bool(scene.model.get("pressure_coupling", False))
     if coupled and not hasattr(law, "mu_D"):
         raise ValueError(f"model.pressure_coupling = true needs a core law with a friction limit mu_D P (a Dahl law); "
-                         f"{name} is {type(law).__name__}")
-    if hasattr(law, "mu_D"):
+                         f"{name} is {type(law).__name__}"
+                         + (" (its G_max, gamma_r hold at the calibrated pressure)" if hasattr(law, "gamma_r") else ""))
+    if hasattr(law, "mu_D") or (getattr(law, "hysteretic", False) and hasattr(law, "gamma_r")):
         return Plane2DCore(model, law, core_bulk_modulus(scene, 'a plane2d transient'), pressure_coupling=coupled)
     return Plane2DCore(model)
 

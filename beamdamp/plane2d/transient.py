@@ -4,11 +4,11 @@ M a + f_int(u, history) = f(t) on the free dofs of a ``Plane2D`` model, integrat
 ``beamdamp.newmark.Newmark`` (the energy-consistent scheme or HHT-alpha, sub-stepping, energy
 accounts, the recorders of ``beamdamp.nonlinear.transient.simulate``) with the Newton loops of
 ``newmark.PythonStep`` on sparse matrices (SuperLU): the banded compiled steps of beam1d do not
-apply to the 2D mesh. Two cores:
+apply to the 2D mesh. The cores:
 
 - **elastic** (``model = "elastic"``): f_int = K u, K = sum_j G_j K_j; the Newton matrix
   c_m M + c_k K is factorised once per (c_m, c_k) and kept.
-- **granular** (a Dahl law, n_D = 1, G_NL = 0), plane strain: at each core quadrature point the
+- **granular** (a Dahl law, n_D = 1, G_NL = 0): at each core quadrature point the
   continuum law of docs/theory-law.md, Sec. 12, with the tensor Dahl element
   (``constitutive.continuum.dahl_tensor_increment``, exact over each straight increment):
 
@@ -20,7 +20,17 @@ apply to the 2D mesh. Two cores:
   so du . f_mean = Delta psi + D at every point. The Newton matrix takes at each point the exact
   derivative of that mean (bulk K, G_E, and the Dahl element's isotropic plus rank-one term;
   not symmetric), assembled as B^T diag(w D_q) B; SuperLU with pivoting.
-- **pressure-coupled granular** (``pressure_coupling = true``, plane strain): the friction limit is
+- **plane stress** (granular cores): e_yy is a local unknown per point, Newton on sigma_yy = 0 (the
+  step's mean sigma_yy for the energy-consistent scheme, the end's for HHT), the Newton matrix the
+  point tangent condensed on sigma_yy = 0.
+- **Masing/Iwan** (a ``MasingLaw``, also the masing-split law of ``beamdamp material from-grains``),
+  either plane: sigma = K tr(eps) I + s, s the law's whole deviator from the tensor Iwan law
+  (``constitutive.masing_tensor.tensor_increment``: Jenkins elements with a von Mises cap, exact
+  over each straight increment, and the elastic branch G_E(A), A = max gamma_eq), its exact mean and
+  full 4 x 4 tangents (d s = T d(de)); psi = K tr(eps)^2/2 + the law's ``tensor_free_energy``. The
+  state keeps the law's internal variables (``TensorState.z``). No pressure coupling (the law has
+  no friction limit mu_D p): refused in one line.
+- **pressure-coupled granular** (``pressure_coupling = true``, a Dahl law): the friction limit is
   c = mu_D max(p, 0) at the point's own mean stress p = P0 - K tr eps, linear in time along each
   step; ``constitutive.continuum.dahl_tensor_increment_pressure`` integrates it in
   ``PRESSURE_SUBSTEPS`` substeps (the friction limit of each one's midpoint, as the 1D
@@ -32,8 +42,7 @@ apply to the 2D mesh. Two cores:
   and warns where it reached 0 (unjammed: no friction limit there; finite answers).
 
 A viscoelastic core (G* = G(1 + i eta)) has no time-domain form in beam1d either: refused with the
-same line. Refused in one line as well: a granular core in plane stress (sigma_yy = 0 would need a
-local iteration per point: not done), ``n_D`` != 1 or ``G_NL`` != 0.
+same line. Refused in one line as well: a Dahl law with ``n_D`` != 1 or ``G_NL`` != 0.
 
 Example::
 
@@ -106,8 +115,8 @@ class Plane2DCore:
     """The time-domain internal force of a ``Plane2D`` model and its core (module docstring).
 
     ``model``: ``beamdamp.plane2d.model.Plane2D``; ``law``: None or a linear-elastic law (the model's
-    own layers), or a ``constitutive.DahlLaw`` (n_D = 1, G_NL = 0) with ``bulk_modulus`` K (Pa), the
-    model in plane strain. ``timings``: seconds spent in point kernels, assembly (Newton matrix data),
+    own layers), a ``constitutive.DahlLaw`` (n_D = 1, G_NL = 0) or a ``constitutive.masing.MasingLaw``
+    with ``bulk_modulus`` K (Pa), either plane. ``timings``: seconds spent in point kernels, assembly (Newton matrix data),
     factorisations, solves and the sparse products (the benchmark's cost breakdown).
 
     Example: ``Plane2DCore(model, DahlLaw(G_E=18e6, G_D=39e6, mu_D=0.14, P=3e4), bulk_modulus=121e6)``.

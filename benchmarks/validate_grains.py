@@ -259,8 +259,8 @@ def glass_analysis(rows) -> dict:
         if not rs:
             continue
         phi = float(np.mean([r["phi"] for r in rs]))
-        # phi Z (Z over all grains, rattlers included) is the EMT's contact density per volume; the
-        # run's Z_no_rattlers is not usable here (open problems: the peeling removes every grain)
+        # phi Z (Z over all grains, rattlers included) is the EMT's contact density per volume (the runs
+        # of docs/validation-grains.md predate the frictional rattler rule: their Z_no_rattlers is 0)
         Z = float(np.mean([r["Z"] for r in rs]))
         Pm = float(np.mean([r["P_mean"] for r in rs]))
         e = float(void_ratio(phi))

@@ -308,13 +308,36 @@ def time_step(r_min: float, E: float, nu: float, rho: float, dt_factor: float) -
     return measure.time_step(r_min, E, nu, rho, dt_factor)
 
 
-#: What the cost estimate assumes of a pressure-controlled preparation before it has run: the
-#: volume fraction and Z (non-rattlers) it ends at (glass, 30 kPa: phi 0.590 / Z 5.12 at N = 1000,
-#: 0.610 / 5.36 at N = 8000) and the servo's settling time after jamming, in compression-wave
-#: transits t_w of the box (measured, docs/dem-protocol.md).
-ESTIMATE_PHI = 0.60
+#: What the cost estimate assumes of a pressure-controlled preparation before it has run, measured
+#: (glass, 30 kPa, I_p = 2e-3, the default exit; docs/dem-protocol.md, "Cost"). The volume fraction it
+#: ends at, lowered by the loose layer along the walls: phi(L) = ESTIMATE_PHI_BULK (1 -
+#: ESTIMATE_WALL_LAYER 2 r_mean / L) (least squares over N = 1000, three seeds, phi 0.584-0.588, and
+#: N = 8000, 0.610; it gives 0.559 at N = 250, measured 0.560, and 0.500 at N = 40), and Z.
+ESTIMATE_PHI_BULK = 0.635
+ESTIMATE_WALL_LAYER = 0.75
 ESTIMATE_Z = 5.0
-ESTIMATE_SETTLE_TRANSITS = 1000.0
+#: The servo's ramp from APPROACH_PHI until P first comes within 10 % of the target is slower than
+#: its strain-rate cap allows (the law slows the walls as P rises): 99 000-103 000 steps at N = 1000
+#: against 84 589 at the cap to ESTIMATE_PHI = 0.60 (I_p = 1e-3: 205 000 against 2 x 84 589).
+ESTIMATE_RAMP_SLOWDOWN = 1.2
+#: ... then it settles (overshoot, ringing, the network's creep until E_kin(jammed) <= SETTLE_EKIN E_el)
+#: over this many compression-wave transits t_w at the target: 1 087, 1 404, 974 (seeds 0-2, N = 1000).
+ESTIMATE_SETTLE_TRANSITS = 1150.0
+
+
+def estimate_phi(n: int, radius: float, polydispersity: float) -> float:
+    """Volume fraction a pressure-controlled preparation of n grains ends at (estimate, before any
+    run): phi = ESTIMATE_PHI_BULK (1 - ESTIMATE_WALL_LAYER 2 r / L), L the side of the box that holds
+    the grains (mean volume (4/3) pi r^3 (1 + polydispersity^2)) at that phi.
+
+    >>> round(estimate_phi(1000, 0.5e-3, 0.2), 3), round(estimate_phi(8000, 0.5e-3, 0.2), 3)
+    (0.586, 0.61)
+    """
+    phi = ESTIMATE_PHI_BULK
+    for _ in range(20):  # fixed point: L depends on phi weakly (L ~ phi^(-1/3))
+        side = (n * 4.0 / 3.0 * np.pi * radius**3 * (1.0 + polydispersity**2) / phi) ** (1.0 / 3.0)
+        phi = ESTIMATE_PHI_BULK * (1.0 - ESTIMATE_WALL_LAYER * 2.0 * radius / side)
+    return float(phi)
 
 
 def estimate_cost(inputs: ShearInputs, r_min: float, r_mean: float, n: int, box_side: float,
@@ -322,12 +345,14 @@ def estimate_cost(inputs: ShearInputs, r_min: float, r_mean: float, n: int, box_
     """Steps and wall time of a run before it starts.
 
     Compression: each wall travels (L_0 - L_f)/2 at c_v sqrt(M_p/rho) per step dt; under pressure
-    control to APPROACH_PHI, then the servo at its largest strain rate to ESTIMATE_PHI, and
+    control to APPROACH_PHI, then the servo's ramp, ESTIMATE_RAMP_SLOWDOWN times the time its largest
+    strain rate takes to phi_f = :func:`estimate_phi` (counted in ``compression_steps``), and
     ESTIMATE_SETTLE_TRANSITS compression-wave transits (:func:`_servo_scales` at the target) to
     settle; relaxation: counted as 10 % of the compression; shear: ``cycles`` (and under pressure
     control the noise cycle) times 2 pi / (omega dt) steps, omega from I and P (estimated from phi
     through the paper's P(phi) when not known yet), the period at least :func:`min_period_transits`
-    shear-wave transits (:func:`shear_wave_transit` at ESTIMATE_PHI and ESTIMATE_Z).
+    shear-wave transits (:func:`shear_wave_transit` at phi_f and ESTIMATE_Z). Calibrated on measured
+    step counts (the constants' comments); a test holds it within 1.5x of a measured 40-grain run.
     ``box_side``: the side (m) of the box the run starts from. Time: total steps times
     (n / particle_steps_per_s + ASSUMED_STEP_OVERHEAD_S).
     """
@@ -340,10 +365,11 @@ def estimate_cost(inputs: ShearInputs, r_min: float, r_mean: float, n: int, box_
             speed = inputs.compression_speed * np.sqrt(measure.p_wave_modulus(inputs.E, inputs.nu) / inputs.rho)
             l_final = box_side * (inputs.phi_initial / APPROACH_PHI) ** (1.0 / 3.0)
             compress = int(np.ceil(0.5 * (box_side - l_final) / (speed * dt)))
-            compress += int(np.ceil(np.log(ESTIMATE_PHI / APPROACH_PHI) / 3.0 / (servo_strain_rate(inputs, r_mean) * dt)))
-            side = box_side * (inputs.phi_initial / ESTIMATE_PHI) ** (1.0 / 3.0)
-            settle = int(np.ceil(ESTIMATE_SETTLE_TRANSITS * _servo_scales(inputs, ESTIMATE_PHI, inputs.pressure, side)[1]
-                                 / dt))
+            phi_f = estimate_phi(n, r_mean, inputs.polydispersity)
+            compress += int(np.ceil(ESTIMATE_RAMP_SLOWDOWN * np.log(phi_f / APPROACH_PHI) / 3.0
+                                    / (servo_strain_rate(inputs, r_mean) * dt)))
+            side = box_side * (inputs.phi_initial / phi_f) ** (1.0 / 3.0)
+            settle = int(np.ceil(ESTIMATE_SETTLE_TRANSITS * _servo_scales(inputs, phi_f, inputs.pressure, side)[1] / dt))
     elif inputs.packing is None:
         speed = inputs.compression_speed * np.sqrt(measure.p_wave_modulus(inputs.E, inputs.nu) / inputs.rho)
         l_final = box_side * (inputs.phi_initial / inputs.phi) ** (1.0 / 3.0)
@@ -356,7 +382,7 @@ def estimate_cost(inputs: ShearInputs, r_min: float, r_mean: float, n: int, box_
     omega = inputs.omega or measure.omega_from_inertial_number(inputs.inertial_number, P_used, inputs.rho, r_mean, theta_m)
     transits = min_period_transits(inputs)
     if transits > 0.0 and inputs.omega is None:
-        phi = ESTIMATE_PHI if inputs.pressure is not None else inputs.phi
+        phi = estimate_phi(n, r_mean, inputs.polydispersity) if inputs.pressure is not None else inputs.phi
         omega = min(omega, 2.0 * np.pi / (transits * shear_wave_transit(inputs, P_used, phi, ESTIMATE_Z, side)))
     per_cycle = measure.steps_per_cycle(omega, dt)
     cycles = inputs.cycles + (inputs.pressure is not None and inputs.noise_cycle)
@@ -851,6 +877,7 @@ class _Driver:
             )
         d["P_relaxed"] = P
         d["n_rattlers"] = int(m["n_rattlers"])
+        d["rattler_rule"] = _rattler_rule()  # the rule of n_rattlers and Z_no_rattlers_relaxed (prepared.npz keeps it)
         d["Z_relaxed"] = float(m["Z"])
         d["Z_no_rattlers_relaxed"] = float(m["Z_no_rattlers"])
         e_kin, e_el, *_ = _energies(m)
@@ -1129,7 +1156,7 @@ class _Driver:
         return self.result
 
 
-#: Fraction of the grains that must belong to the contact network (>= 4 contacts) before the
+#: Fraction of the grains that must belong to the contact network (not rattlers) before the
 #: rattlers' kinetic energy is left out of the equilibrium criteria.
 JAMMED_FRACTION = 0.5
 #: |P_mean / P_prepared - 1| of a pressure-controlled run's shear above which run.json warns.
@@ -1145,15 +1172,15 @@ def _box_sides(sim) -> np.ndarray:
 
 
 def _jammed_energies(sim) -> tuple[float, float]:
-    """(E_kin of the jammed grains, E_el) in J: rattlers (fewer than 2 contacts with friction, 4
-    without, removed iteratively, see :func:`dem.simulation.jammed_mask`) carry no force, so local damping
+    """(E_kin of the jammed grains, E_el) in J: rattlers (:data:`dem.simulation.RATTLER_RULE`, at the
+    current friction) carry no force, so local damping
     cannot stop them and their kinetic energy says nothing about the network's equilibrium.
     Until most grains (> JAMMED_FRACTION) belong to the network, a loose gas of grains, all of
     them count, so that a few collisions with the walls never pass for a jammed packing."""
-    from dem.simulation import jammed_mask
+    from dem.simulation import jammed_mask, rattler_min_contacts
 
     i, j, _, nwall = sim.contacts()
-    alive = jammed_mask(i, j, nwall, sim.n, min_contacts=2 if sim.material.mu > 0.0 else 4)
+    alive = jammed_mask(i, j, nwall, sim.n, rattler_min_contacts(sim.material.mu))
     if alive.sum() <= JAMMED_FRACTION * sim.n:
         alive[:] = True
     e_kin = 0.5 * float(np.sum(sim.m[alive, None] * sim.v[alive] ** 2) + np.sum(sim.I[alive, None] * sim.w[alive] ** 2))
@@ -1196,12 +1223,20 @@ def _settle_records(t_w: float, record_time: float, minimum: int) -> int:
     return max(int(minimum), int(np.ceil(SETTLE_TRANSITS * t_w / record_time)))
 
 
+def _rattler_rule() -> str:
+    """:data:`dem.simulation.RATTLER_RULE`, recorded in run.json (conventions; derived.rattler_rule)."""
+    from dem.simulation import RATTLER_RULE
+
+    return RATTLER_RULE
+
+
 def _z_no_rattlers(sim) -> float:
-    """Z of the contact network without rattlers (frictionless rule: < 4 contacts, peeled iteratively)."""
-    from dem.simulation import _z_without_rattlers
+    """Z of the contact network without rattlers (:data:`dem.simulation.RATTLER_RULE` at the current
+    friction; the servo's compaction is frictionless by default, so there < 4 contacts)."""
+    from dem.simulation import _z_without_rattlers, rattler_min_contacts
 
     i, j, _, nwall = sim.contacts()
-    return float(_z_without_rattlers(i, j, nwall, sim.n)[0])
+    return float(_z_without_rattlers(i, j, nwall, sim.n, rattler_min_contacts(sim.material.mu))[0])
 
 
 def _servo_scales(inp: ShearInputs, phi: float, P: float, side: float) -> tuple[float, float]:
@@ -1321,6 +1356,7 @@ def run_shear(inputs: ShearInputs, folder, force: bool = False, progress: bool =
             "tau_paper": "the paper's printed 2 (M_+ + M_-).z / V (= 2 tau / cos^2 theta)",
             "stress_sign": "compression positive",
             "walls": "x walls rotate by -theta about z through their face centres, gamma = tan theta",
+            "rattlers": _rattler_rule(),
         },
         "progress": {"phase": "prepared" if prepared is not None else
                      "relax" if inputs.packing and inputs.pressure is None else "compress"},
@@ -1383,7 +1419,7 @@ def resume_shear(folder, progress: bool = True, log=None,
 _PREPARED_KEYS = ("r_min", "r_mean", "n_particles", "volume_spheres", "box_lo", "box_hi", "phi", "phi_achieved",
                   "pressure_target", "servo_law", "servo_tol", "pressure_tolerance", "servo_rounds", "servo_steps",
                   "servo_strain_rate", "compression_steps", "relaxation_steps", "relaxation_converged",
-                  "relaxation_criterion", "P_relaxed", "P_prepared", "n_rattlers", "Z_relaxed", "Z_no_rattlers_relaxed",
+                  "relaxation_criterion", "P_relaxed", "P_prepared", "n_rattlers", "rattler_rule", "Z_relaxed", "Z_no_rattlers_relaxed",
                   "relaxed_E_kin_over_E_el", "relaxed_jammed_E_kin_over_E_el", "gravity_stress_ratio", "dt",
                   "servo_exit", "relaxation_exit",
                   "dt_rayleigh", "time_step_rule", "dt_reductions", "shear_history")

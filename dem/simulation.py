@@ -380,8 +380,10 @@ class Simulation:
         about the wall's current pivot (N, N m). stress_sum (3, 3): Love–Weber sum
         S = sum_pairs f_ij (x) (x_j - x_i) + sum_walls f_wi (x) (x_i - x_c) (N m, compression
         positive; sigma = S / V). n_contacts (sphere–sphere), n_wall_contacts, Z = 2 n_contacts / N,
-        Z_no_rattlers = 2 n_c' / N' after removing, iteratively, spheres with < 4 contacts (walls
-        count as contacts), n_rattlers, n_sliding (sphere–sphere + wall contacts at the Coulomb cap).
+        Z_no_rattlers = 2 n_c' / N' after removing, iteratively, the rattlers (spheres with fewer than
+        :func:`rattler_min_contacts` contacts at the current friction: 2 with friction, 4 without;
+        walls count as contacts), n_rattlers, rattler_min_contacts, n_sliding (sphere–sphere + wall
+        contacts at the Coulomb cap).
         Energies (J): kinetic_translational, kinetic_rotational, elastic_normal (sum (8/15) E*
         sqrt(R*) delta^(5/2)), elastic_tangential (sum k_t |xi|^2 / 2), potential_gravity
         (-sum m g.x), and cumulative since the start: dissipated_friction, dissipated_damping,
@@ -395,7 +397,8 @@ class Simulation:
         contact, slide, nwall, nws, un, ut, S = self._contact_state()
         rows = np.repeat(np.arange(self.n), np.diff(self.start))
         ci, cj = rows[contact], self.js[contact]
-        z_nr, n_rattlers = _z_without_rattlers(ci, cj, nwall, self.n)
+        min_contacts = rattler_min_contacts(self.material.mu)
+        z_nr, n_rattlers = _z_without_rattlers(ci, cj, nwall, self.n, min_contacts)
         I = self.I
         return {
             "t": self.t,
@@ -408,6 +411,7 @@ class Simulation:
             "Z": 2.0 * float(contact.sum()) / self.n,
             "Z_no_rattlers": z_nr,
             "n_rattlers": n_rattlers,
+            "rattler_min_contacts": min_contacts,
             "n_sliding": int(slide.sum()) + int(nws),
             "kinetic_translational": float(0.5 * np.sum(self.m[:, None] * self.v**2)),
             "kinetic_rotational": float(0.5 * np.sum(I[:, None] * self.w**2)),
@@ -471,15 +475,38 @@ class Simulation:
         return sim
 
 
-def jammed_mask(ci, cj, nwall, n, min_contacts=4):
+#: The rattler rule, one for every measurement (Z without rattlers, the jammed grains' energies): a
+#: rattler carries no force and is removed, iteratively, when it has fewer contacts (walls included)
+#: than a force-carrying grain needs. Without friction that is d + 1 = 4 in 3D (the contact forces
+#: are normal: force balance with non-coplanar normals); with friction 2 (two opposite forces
+#: balance, tangential forces hold the grain). The convention of the force-carrying backbone in
+#: Agnolin & Roux, Phys. Rev. E 76, 061302 (2007), and of Silbert et al., Phys. Rev. E 65, 031304
+#: (2002). The frictionless threshold on a frictional packing peels it away: frictional packings
+#: carry Z ~ 4-4.6 with many grains on 2-3 contacts, and once a sheared glass packing's Z fell
+#: below ~4.7 the cascade removed every grain (N = 8000: Z without rattlers 0 in 62 % of the shear's
+#: samples, its mean 0.57; with the frictional rule 4.90 and 438 rattlers at the same state).
+RATTLER_RULE = ("rattlers removed iteratively: fewer than 2 contacts with friction (mu > 0), fewer than 4 (d + 1) "
+                "without; walls count as contacts")
+
+
+def rattler_min_contacts(mu: float) -> int:
+    """The least number of contacts (walls included) of a force-carrying sphere at friction ``mu``:
+    2 with friction (mu > 0), 4 = d + 1 without (:data:`RATTLER_RULE`).
+
+    >>> rattler_min_contacts(0.3), rattler_min_contacts(0.0)
+    (2, 4)
+    """
+    return 2 if mu > 0.0 else 4
+
+
+def jammed_mask(ci, cj, nwall, n, min_contacts):
     """Spheres left after iteratively removing those with fewer than ``min_contacts`` contacts
-    (rattlers); walls count as contacts. 4 = d + 1, the least a frictionless sphere needs; a
-    frictional sphere can be held by 2 (frictional packings jam with Z ~ 3.5-4, and a threshold of
-    4 peels them away entirely). Returns a boolean mask (n,)."""
+    (rattlers; walls count as contacts; ``min_contacts`` from :func:`rattler_min_contacts`).
+    Returns a boolean mask (n,)."""
     return _peel(ci, cj, nwall, n, min_contacts)[0]
 
 
-def _peel(ci, cj, nwall, n, min_contacts=4):
+def _peel(ci, cj, nwall, n, min_contacts):
     alive = np.ones(n, dtype=bool)
     keep = np.ones(ci.shape[0], dtype=bool)
     while True:
@@ -492,9 +519,9 @@ def _peel(ci, cj, nwall, n, min_contacts=4):
     return alive, keep
 
 
-def _z_without_rattlers(ci, cj, nwall, n):
-    """Coordination number after iteratively removing spheres with fewer than 4 contacts."""
-    alive, keep = _peel(ci, cj, nwall, n)
+def _z_without_rattlers(ci, cj, nwall, n, min_contacts):
+    """(Z, rattlers) after iteratively removing spheres with fewer than ``min_contacts`` contacts."""
+    alive, keep = _peel(ci, cj, nwall, n, min_contacts)
     n_alive = int(alive.sum())
     z = 2.0 * float(keep.sum()) / n_alive if n_alive else 0.0
     return z, n - n_alive

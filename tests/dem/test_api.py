@@ -214,3 +214,32 @@ def test_set_friction_changes_the_coulomb_limit():
     with pytest.raises(ValueError, match="^mu must"):
         sim.set_friction(5.0)
     assert sim.material.mu == 0.15
+
+
+def test_rattler_rule_follows_the_friction():
+    """One rattler rule for every measurement: 8 spheres on the corners of a cube, each touching its 3
+    edge neighbours (12 contacts, Z = 3), no wall contact. With friction a sphere carries force on 2
+    contacts, so none is a rattler and Z without rattlers is 3; without friction a sphere needs
+    d + 1 = 4 and the peeling removes all 8 (Agnolin & Roux 2007). measure() and the protocol's
+    jammed-grain energies (which read the same rule) agree."""
+    from dem.protocol import _jammed_energies, _z_no_rattlers
+    from dem.simulation import RATTLER_RULE, rattler_min_contacts
+
+    r = 1e-3
+    corners = np.stack(np.meshgrid(*[[0.0, 1.0]] * 3, indexing="ij"), -1).reshape(-1, 3)
+    x = 5e-3 + corners * 1.99 * r                      # overlap 1 % of r with each edge neighbour
+    material = dem.Material(E=210e9, nu=0.27, rho=7850.0, mu=0.3)
+    particles = dem.Particles.from_positions(x, np.full(8, r), material, v=np.full((8, 3), 1e-3),
+                                             allow_overlap=True)
+    sim = dem.Simulation(particles, dem.Walls.box([0, 0, 0], [1.5e-2] * 3), material)
+    m = sim.measure()
+    assert m["Z"] == 3.0 and m["n_wall_contacts"] == 0
+    assert (m["Z_no_rattlers"], m["n_rattlers"], m["rattler_min_contacts"]) == (3.0, 0, 2)
+    assert _z_no_rattlers(sim) == 3.0
+    # with friction all 8 grains are jammed: their whole kinetic energy counts
+    assert _jammed_energies(sim)[0] == pytest.approx(0.5 * np.sum(sim.m) * 3e-6, rel=1e-12)
+    sim.set_friction(0.0)
+    m = sim.measure()
+    assert (m["Z_no_rattlers"], m["n_rattlers"], m["rattler_min_contacts"]) == (0.0, 8, 4)
+    assert _z_no_rattlers(sim) == 0.0
+    assert rattler_min_contacts(0.3) == 2 and "fewer than 2" in RATTLER_RULE

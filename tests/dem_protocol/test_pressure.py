@@ -15,6 +15,8 @@ from kill_child import kill_at
 
 GLASS = dict(E=63e9, nu=0.23, rho=2500.0, mu=0.3, radius=0.5e-3, polydispersity=0.2)
 #: A tiny glass-bead run at 30 kPa (P/E = 4.8e-7); frictionless preparation compacts it fast.
+#: The cost estimate's stated accuracy on the tiny run (measured: see the test).
+ESTIMATE_FACTOR_TINY = 1.5
 TINY_P = dict(n=40, pressure=30e3, gamma_m=1e-3, cycles=2, samples_per_cycle=20, compression_mu=0.0,
               seed=1, **GLASS)
 
@@ -229,16 +231,32 @@ def test_settled_waits_for_the_network_to_stop_creeping():
 
 
 def test_cost_estimate_counts_the_servo_and_the_quasi_static_period():
-    """Against the measured N = 1000 glass run at 30 kPa (docs/dem-protocol.md: 518 769 steps in all,
-    a shear period of 23 000 steps of 2.552e-7 s): the estimate within 2x of the steps (it was 4.6x
-    short without the servo's settling and the 200-transit period floor) and within 20 % of the period."""
+    """Against the measured N = 1000 glass runs at 30 kPa with the default servo exit (the inputs of
+    benchmarks/preparation_age.py run: one cycle at gamma_m = 1e-5, no noise cycle; seeds 0-2:
+    277 869, 314 448, 277 625 steps in all, docs/dem-protocol.md "Cost"): the estimate within 25 % of
+    their mean (it was 4.6x short without the servo's settling and the 200-transit period floor),
+    and the period within 20 % of the measured 24 000 steps of 2.466e-7 s (seed 0)."""
+    import dataclasses
+    from pathlib import Path
+
+    from dem.campaign import preparation_inputs, read_spec
     from dem.protocol import estimate_cost
 
-    inputs = ShearInputs(n=1000, pressure=30e3, gamma_m=1e-3, cycles=2, shear_control="pressure", **GLASS)
+    spec = read_spec(Path(__file__).resolve().parents[2] / "examples" / "glass_beads_30kPa.toml")
+    inputs = dataclasses.replace(preparation_inputs(spec, 30e3, 0), gamma_m=1e-5, cycles=1, skip_cycles=0,
+                                 samples_per_cycle=200, min_period_transits=None, noise_cycle=False)
     side = (1000 * 4.0 / 3.0 * np.pi * 0.5e-3**3 * (1.0 + 0.2**2) / inputs.phi_initial) ** (1.0 / 3.0)
     est = estimate_cost(inputs, 0.4e-3, 0.5e-3, 1000, side)
-    assert 0.5 < est["total_steps"] / 518_769 < 2.0
-    assert est["steps_per_cycle"] * est["dt"] == pytest.approx(23_000 * 2.552e-7, rel=0.2)
+    assert est["total_steps"] / np.mean([277_869, 314_448, 277_625]) == pytest.approx(1.0, abs=0.25)
+    assert est["steps_per_cycle"] * est["dt"] == pytest.approx(24_000 * 2.466e-7, rel=0.2)
     assert est["servo_settle_steps_guess"] > 0
     assert est["total_steps"] == (est["compression_steps"] + est["servo_settle_steps_guess"]
-                                  + est["relaxation_steps_guess"] + 3 * est["steps_per_cycle"])
+                                  + est["relaxation_steps_guess"] + est["steps_per_cycle"])
+
+
+def test_cost_estimate_within_its_factor_of_a_tiny_run(glass_run):
+    """The estimate run.json records before the run against the steps the 40-grain run took: within
+    ESTIMATE_FACTOR_TINY (its servo settles in fewer transits than N = 1000's, so it is over)."""
+    run = glass_run.run
+    ratio = run["estimate"]["total_steps"] / run["performance"]["total_steps"]
+    assert 1.0 / ESTIMATE_FACTOR_TINY < ratio < ESTIMATE_FACTOR_TINY

@@ -149,10 +149,15 @@ class Checkpoint(Recorder):
 
 class ProgressBar(Recorder):
     """A progress bar, or a line per ~10 % (beamdamp.output.progress.Progress), on stderr; on a
-    first run of the compiled kernels, one line saying that they compile first."""
+    first run of the compiled kernels, one line saying that they compile first; after the first
+    EARLY_STEPS steps, one line if they halved at least every other step (the cost ratio,
+    beamdamp.nonlinear.transient.substep_warnings)."""
+
+    EARLY_STEPS = 10
 
     def __init__(self):
         self.bar = None
+        self.halvings0 = None
 
     def start(self, run) -> None:
         from beamdamp.nonlinear import transient
@@ -162,9 +167,17 @@ class ProgressBar(Recorder):
         if run.nm.compiled and not transient.kernels_cached(scheme=scheme):
             print("transient: compiling kernels (first run, ~15 s)", file=sys.stderr, flush=True)
         self.bar = Progress(run.n_steps, "transient", "step", initial=run.step)
+        self.halvings0 = run.nm.n_substeps      # a resumed run counts from its checkpoint
 
     def record(self, run, first: int, last: int) -> None:
         self.bar.update(last - first + 1)
+        if self.halvings0 is not None and last - run.start_step >= self.EARLY_STEPS:
+            from beamdamp.nonlinear.transient import substep_warnings
+
+            for line in substep_warnings(run.nm.n_substeps - self.halvings0, last - run.start_step,
+                                         run.nm.error_tol):
+                self.bar.note(f"transient: {line}")
+            self.halvings0 = None            # said once
 
     def close(self, run, completed: bool) -> None:
         if self.bar is not None:

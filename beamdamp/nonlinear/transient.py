@@ -246,6 +246,24 @@ def check_time_step(dt: float, duration: float, f_exc: float, theta: float | Non
     return []
 
 
+def substep_warnings(halvings: int, steps: int, error_tol: float | None) -> list[str]:
+    """The warning (list of 0 or 1 str) for a run that halved at least every other step.
+
+    A halving replaces one trial step by two (beamdamp.newmark.Newmark.step), so the run solved
+    ``steps + 2 halvings`` steps: cost ratio = 1 + 2 halvings / steps against fixed steps. The
+    line says so when that ratio is >= 2 and names the cause: ``error_tol`` (each step may halve up
+    to 8 times, 256 Python-driven substeps) or, without it, Newton failures (the time step).
+
+    Example: ``substep_warnings(2550, 10, 1e-6)`` is one line saying ~511x.
+    """
+    if steps < 1 or 2 * halvings < steps:
+        return []
+    ratio = 1.0 + 2.0 * halvings / steps
+    cause = (f"analysis.error_tol = {error_tol:g} halves a step up to 8 times: raise error_tol or lower time_step"
+             if error_tol is not None else "Newton failed at the full step: lower time_step")
+    return [f"{halvings} step halvings in {steps} steps: ~{ratio:.0f}x the steps of a fixed-step run ({cause})"]
+
+
 def choose_time_step(params: dict, f_exc: float) -> float:
     """dt (s): the scene's value, or period / steps_per_period of the excitation frequency."""
     dt = params["time_step"]
@@ -554,6 +572,7 @@ def run_transient(scene, beam, outdir: Path) -> dict:
                else f"beamdamp.run(scene, {str(outdir)!r}, resume=True)")
         raise Interrupted(f"{stop}; resume with {how}", stop.step, stop.checkpoint) from None
     summary = run_summary(scene, beam, res, exc, what, dt, f_exc, point, x_out)
+    warnings += substep_warnings(res["newmark"].n_substeps, n_steps, p["error_tol"])   # counts from t = 0 when resumed
     if plane2d:
         summary["pressure_coupling"], more = core.transient_summary(res["newmark"].state)
         warnings += more

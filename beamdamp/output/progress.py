@@ -46,6 +46,13 @@ class Progress:
                 print(f"{self.desc}: {self.done}/{self.total} {self.unit}s ({10 * tenth} %), "
                       f"{time.perf_counter() - self.t0:.1f} s", file=self.stream, flush=True)
 
+    def note(self, line: str) -> None:
+        """One line on the stream, above the bar (if one is drawn)."""
+        if self.bar is not None:
+            self.bar.write(line, file=self.stream)
+        else:
+            print(line, file=self.stream, flush=True)
+
     def close(self) -> None:
         if self.bar is not None:
             self.bar.close()

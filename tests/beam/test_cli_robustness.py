@@ -384,6 +384,27 @@ def test_first_run_says_it_compiles(tmp_path, capsys, monkeypatch):
     assert "compiling" not in capsys.readouterr().err
 
 
+def test_a_run_that_mostly_substeps_says_what_it_costs(tmp_path, capsys, monkeypatch):
+    """A strict error_tol halves most steps: one line on stderr after the first steps and one
+    summary warning, whose cost ratio is the count of trial steps Newmark really solved."""
+    from beamdamp.newmark import Newmark
+
+    trials = []
+    solve = Newmark._try_step
+    monkeypatch.setattr(Newmark, "_try_step", lambda nm, dt: trials.append(dt) or solve(nm, dt))
+    summary = beamdamp.run(small_scene(decay_analysis(duration=0.003, error_tol=0.1, progress=True)),
+                           tmp_path / "strict")
+    [warning] = [w for w in summary["warnings"] if "step halvings" in w]
+    assert summary["substeps"] > summary["steps"] and "analysis.error_tol = 0.1" in warning
+    assert f"~{len(trials) / summary['steps']:.0f}x the steps" in warning, (len(trials), warning)
+    early = [line for line in capsys.readouterr().err.splitlines() if "step halvings in 10 steps" in line]
+    assert len(early) == 1 and "error_tol" in early[0]
+    relaxed = beamdamp.run(small_scene(decay_analysis(duration=0.003, error_tol=1.0, progress=True)),
+                           tmp_path / "relaxed")
+    assert not any("halvings" in w for w in relaxed.get("warnings", []))
+    assert "halvings" not in capsys.readouterr().err
+
+
 def test_progress_lines_every_tenth():
     import io
 
@@ -470,9 +491,11 @@ def test_any_transient_scene_gives_finite_accounts_or_one_line(tmp_path_factory,
     # A checkpoint costs ~20 ms (an atomic, synced write): every step of a 1e4-step run is minutes.
     checkpoint, lengthened = analysis.get("checkpoint_every"), {"duration", "time_step", "steps_per_period"}
     assume(not (_number(checkpoint) and 0 < checkpoint < 100 and lengthened & {path for path, _ in changes}))
-    # A strict error_tol halves every step up to 8 times (256 Python-driven substeps a step): 1e-6 took 86 s.
+    # A strict error_tol halves every step up to 8 times (256 Python-driven substeps a step): 1e-6 took 86 s;
+    # over the first 16 steps 1e-3 still halves ~19 times a step; 1e-2 over the 79 steps ~2.6 times (~9.5 at
+    # amplitude 0.1: 19 s on a busy machine); every step is then Python-driven, so no lengthened run either.
     error_tol = analysis.get("error_tol")
-    assume(not (_number(error_tol) and 0 < error_tol < 1e-3))
+    assume(not (_number(error_tol) and (0 < error_tol < 1e-2 or lengthened & {path for path, _ in changes})))
     work = tmp_path_factory.mktemp("prop")
     try:
         scene = write_scene(work / "s.toml", small_scene(analysis))

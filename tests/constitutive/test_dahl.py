@@ -242,10 +242,8 @@ def test_bad_arrays():
 
 
 # ---------------------------------------------------------------- implementations agree
-@pytest.mark.parametrize("n_D", [0.5, 1.0, 2.0, 3.3])
-def test_serial_parallel_numpy_agree(n_D):
+def _dahl_points(n=5000):
     rng = np.random.default_rng(0)
-    n = 5000
     c, G_D, G_E, G_NL = 2.2e8, 9.7e9, 2.3e9, 1e10
     g0 = rng.uniform(-0.1, 0.1, n)
     t0 = rng.uniform(-1, 1, n) * c
@@ -253,17 +251,51 @@ def test_serial_parallel_numpy_agree(n_D):
     d0 = rng.uniform(0, 1e6, n)
     g1 = g0 + rng.normal(0, 0.01, n)
     g1[50:60] = g0[50:60]  # zero increments
-    outs = []
-    for kernel in (integrate.dahl_update_serial, integrate.dahl_update_parallel):
-        bufs = [np.empty(n) for _ in range(4)]
-        kernel(g0, t0, d0, g1, G_E, G_D, c, n_D, G_NL, *bufs)
-        outs.append(bufs)
+    return (g0, t0, d0, g1), (G_E, G_D, c, G_NL)
+
+
+def _run(kernel, points, args):
+    bufs = [np.empty(points[0].size) for _ in range(4)]
+    kernel(*points, *args, *bufs)
+    return bufs
+
+
+@pytest.mark.parametrize("n_D", [0.5, 1.0, 2.0, 3.3])
+def test_serial_kernel_matches_numpy(n_D):
+    (g0, t0, d0, g1), (G_E, G_D, c, G_NL) = _dahl_points()
+    out = _run(integrate.dahl_update_serial, (g0, t0, d0, g1), (G_E, G_D, c, n_D, G_NL))
     tD, KD, dD = integrate.dahl_increment_numpy(g0, t0, g1, c, G_D, n_D)
     ref = [tD + (G_E + G_NL * g1 ** 2) * g1, KD + G_E + 3 * G_NL * g1 ** 2, tD, d0 + dD]
-    for a, b in zip(outs[0], outs[1]):
-        np.testing.assert_array_equal(a, b)
-    for a, b in zip(outs[0], ref):
+    for a, b in zip(out, ref):
         np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-6)
+
+
+def _loop(kernel) -> str:
+    """A kernel's source after its docstring, prange read as range."""
+    import inspect
+
+    return inspect.getsource(kernel.py_func).split('"""')[2].replace("numba.prange(", "range(")
+
+
+@pytest.mark.parametrize("name", ["dahl_update", "pressure_dahl_update"])
+def test_parallel_kernels_are_the_serial_loop_over_prange(name):
+    """The parallel kernels run the serial ones' loop body unchanged (the compiled agreement, which
+    compiles the prange kernels: ~20 s each, is the slow test below); same Numba options but parallel."""
+    serial, parallel = getattr(integrate, f"{name}_serial"), getattr(integrate, f"{name}_parallel")
+    import inspect
+
+    assert "numba.prange(" in inspect.getsource(parallel.py_func) and _loop(parallel) == _loop(serial)
+    assert {**parallel.targetoptions, "parallel": False} == {**serial.targetoptions, "parallel": False}
+    assert parallel.targetoptions["parallel"] is True
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("n_D", [0.5, 1.0, 2.0, 3.3])
+def test_parallel_kernel_repeats_the_serial_one(n_D):
+    points, (G_E, G_D, c, G_NL) = _dahl_points()
+    args = (G_E, G_D, c, n_D, G_NL)
+    for a, b in zip(_run(integrate.dahl_update_serial, points, args), _run(integrate.dahl_update_parallel, points, args)):
+        np.testing.assert_array_equal(a, b)
 
 
 def test_state_shape_preserved():

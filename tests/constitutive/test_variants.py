@@ -101,13 +101,8 @@ def test_tangent_close_to_finite_difference():
     np.testing.assert_allclose(K, fd, rtol=1e-3)  # end-point slope vs algorithmic derivative: O(h^2)
 
 
-@pytest.mark.parametrize("n_D", [0.5, 1.0, 2.0])
-def test_pressure_kernels_serial_parallel_numpy_agree(n_D):
-    from constitutive import integrate
-
-    law = PressureDahlLaw(**BASE, n_D=n_D, G_NL=1e10)
+def _pressure_points(law, n=3000):
     rng = np.random.default_rng(0)
-    n = 3000
     g0 = rng.uniform(-0.1, 0.1, n)
     t0 = rng.uniform(-1, 1, n) * law.threshold_at(g0)
     t0[:30] = 1.5 * law.threshold_at(g0[:30])  # above the threshold
@@ -116,20 +111,42 @@ def test_pressure_kernels_serial_parallel_numpy_agree(n_D):
     g1[30:40] = g0[30:40]  # zero increments
     args = (law.G_E, law.G_D, law.mu_D, law.P0, law.R, law.n_D, law.G_NL, law.max_threshold_change,
             int(law.max_substeps))
-    outs = []
-    for kernel in (integrate.pressure_dahl_update_serial, integrate.pressure_dahl_update_parallel):
-        bufs = [np.empty(n) for _ in range(4)]
-        kernel(g0, t0, d0, g1, *args, *bufs)
-        outs.append(bufs)
+    return (g0, t0, d0, g1), args
+
+
+def _run(kernel, points, args):
+    bufs = [np.empty(points[0].size) for _ in range(4)]
+    kernel(*points, *args, *bufs)
+    return bufs
+
+
+@pytest.mark.parametrize("n_D", [0.5, 1.0, 2.0])
+def test_pressure_kernel_matches_numpy(n_D):
+    """The serial kernel against the numpy reference (the parallel one runs its loop body:
+    test_dahl.test_parallel_kernels_are_the_serial_loop_over_prange; compiled: the slow test below)."""
+    from constitutive import integrate
+
+    law = PressureDahlLaw(**BASE, n_D=n_D, G_NL=1e10)
+    (g0, t0, d0, g1), args = _pressure_points(law)
+    out = _run(integrate.pressure_dahl_update_serial, (g0, t0, d0, g1), args)
     tau, K, s1 = law.update(LawState(g0, t0, d0), g1, backend="numpy")
-    for a, b in zip(outs[0], outs[1]):
-        np.testing.assert_array_equal(a, b)
-    for a, b in zip(outs[0], (tau, K, s1.tau_D, s1.dissipated)):
+    for a, b in zip(out, (tau, K, s1.tau_D, s1.dissipated)):
         np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-6)
     m = integrate.pressure_substeps(g0, g1, law.P0, law.R, law.max_threshold_change, int(law.max_substeps))
     np.testing.assert_array_equal(
         m, integrate.pressure_substeps_numpy(g0, g1, law.P0, law.R, law.max_threshold_change, law.max_substeps))
     assert m.max() > 1 and m.min() == 1  # the points really have different substep counts
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("n_D", [0.5, 1.0, 2.0])
+def test_pressure_parallel_kernel_repeats_the_serial_one(n_D):
+    from constitutive import integrate
+
+    points, args = _pressure_points(PressureDahlLaw(**BASE, n_D=n_D, G_NL=1e10))
+    for a, b in zip(_run(integrate.pressure_dahl_update_serial, points, args),
+                    _run(integrate.pressure_dahl_update_parallel, points, args)):
+        np.testing.assert_array_equal(a, b)
 
 
 def test_pressure_point_does_not_depend_on_the_other_points():

@@ -205,19 +205,32 @@ def test_campaign_json_agrees_with_its_run_folders(tiny):
     assert "G_secant" in out and "0.01" in out and "material fit skipped: test" in out
 
 
-def test_fit_writes_material(tiny, tmp_path):
-    """The integration with constitutive.fit_amplitudes: material.toml with the packing's bulk
-    density and the campaign's provenance, plots; an existing material.toml is not overwritten."""
-    pytest.importorskip("constitutive.fit_amplitudes")
-    import tomllib
-
+@pytest.fixture(scope="module")
+def fitted(tiny, tmp_path_factory):
+    """fit_material (model auto) on a copy of the tiny campaign, once for the module: (copy, its
+    result, the fit_campaign result it wrote)."""
+    fit_amplitudes = pytest.importorskip("constitutive.fit_amplitudes")
     from dem.campaign import fit_material
 
-    _, outdir, _ = tiny
-    copy = tmp_path / "out"
-    shutil.copytree(outdir, copy)
+    copy = tmp_path_factory.mktemp("fitted") / "out"
+    shutil.copytree(tiny[1], copy)
+    fits, fit_campaign = [], fit_amplitudes.fit_campaign
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(fit_amplitudes, "fit_campaign", lambda *a, **k: fits.append(fit_campaign(*a, **k)) or fits[-1])
+        result = fit_material(_campaign(copy), copy)
+    return copy, result, fits[0]
+
+
+def test_fit_writes_material(fitted, monkeypatch):
+    """The integration with constitutive.fit_amplitudes: material.toml with the packing's bulk
+    density and the campaign's provenance, plots; an existing material.toml is not overwritten."""
+    import tomllib
+
+    import constitutive.fit_amplitudes
+    from dem.campaign import fit_material
+
+    copy, result, fit = fitted
     campaign = _campaign(copy)
-    result = fit_material(campaign, copy)
     assert set(result) == {"material", "plots", "model", "reason", "warnings", "misfits", "excluded"}, result
     assert result["excluded"] == []
     material = tomllib.loads(Path(result["material"]).read_text())
@@ -225,26 +238,31 @@ def test_fit_writes_material(tiny, tmp_path):
     assert material["density"] == pytest.approx(campaign["spec"]["grains"]["rho"] * phi, rel=1e-12)
     assert material["provenance"]["spec_hash"] == campaign["spec_hash"]
     assert list(Path(result["plots"]).glob("*.png"))
+    written = Path(result["material"]).read_text()
+    # the same fit again (not recomputed: ~30 s, it is refused only when written)
+    monkeypatch.setattr(constitutive.fit_amplitudes, "fit_campaign", lambda loops, model: fit)
     with pytest.raises(FileExistsError):
         fit_material(campaign, copy)
+    assert Path(result["material"]).read_text() == written
 
 
-def test_material_fit_refits_a_campaign_folder(tiny, tmp_path, capsys):
+def test_material_fit_refits_a_campaign_folder(fitted, tmp_path, capsys):
     """`beamdamp material fit OUTDIR`: the fit again from campaign.json and runs/, no DEM; it prints
     every candidate's per-amplitude misfits and the model choice, and replaces material.toml only with --force."""
-    pytest.importorskip("constitutive.fit_amplitudes")
-    _, outdir, _ = tiny
+    from beamdamp.commands.material import _print_fit
+
     copy = tmp_path / "out"
-    shutil.copytree(outdir, copy)
-    assert main(["material", "fit", str(copy), "--model", "masing"]) == 0
+    shutil.copytree(fitted[0], copy)
+    auto = (copy / "material.toml").read_text()
+    assert main(["material", "fit", str(copy), "--model", "masing"]) == 2 and "--force" in capsys.readouterr().err
+    assert (copy / "material.toml").read_text() == auto
+    assert main(["material", "fit", str(copy), "--model", "masing", "--force"]) == 0
     out = capsys.readouterr().out
     assert "material (masing law)" in out and "model: forced (model = 'masing')" in out
     for candidate in ("masing ", "largest"):
         assert candidate in out
-    first = (copy / "material.toml").read_text()
-    assert main(["material", "fit", str(copy)]) == 2 and "--force" in capsys.readouterr().err
-    assert (copy / "material.toml").read_text() == first
-    assert main(["material", "fit", str(copy), "--force"]) == 0
+    assert (copy / "material.toml").read_text() != auto
+    assert _print_fit(fitted[1]) == 0          # what `material fit OUTDIR --force` prints of an auto fit
     out = capsys.readouterr().out
     assert all(m in out for m in ("dahl", "masing-split", "model: auto"))
     assert main(["material", "fit", str(tmp_path)]) == 2 and "no campaign.json" in capsys.readouterr().err

@@ -46,8 +46,9 @@ straight increment is below 1e-12 of the branch's stress at the test's step size
 The point's deviatoric stress is s = sum_j s_j + s_E; D = s_mean : de - Delta psi over the
 increment (>= 0 to round-off), so that the energy-consistent scheme's work is Delta psi + D at
 every point. Tangents: the exact derivatives d s1/d de and d s_mean/d de (4 x 4 over the stored
-components (xx, yy, zz, xz), d s = T d(de); not symmetric on the cap) by complex-step
-differentiation of the same formulas (exact to round-off: no differences taken); at a zero
+components (xx, yy, zz, xz), d s = T d(de) for a deviatoric d(de); not symmetric on the cap) by
+complex-step differentiation of the same formulas along three traceless directions (exact to
+round-off: no differences taken); at a zero
 increment the elastic tangents (2 k_j I at the end, k_j I for the mean, the convention of
 ``constitutive.continuum``).
 
@@ -65,7 +66,6 @@ Example::
 
 from __future__ import annotations
 
-import cmath
 import math
 from typing import NamedTuple
 
@@ -80,13 +80,17 @@ _GX, _GW = np.polynomial.legendre.leggauss(8)
 _GX, _GW = 0.5 * (_GX + 1.0), 0.5 * _GW
 # the complex step, relative to |de| (derivatives exact to round-off; h^2 far below an ulp)
 _CSTEP = 1e-20
+# the steps go along a basis b_d of the traceless tensors (de is a deviator: 3 directions, not 4);
+# x = sum_d (Q x)_d b_d for traceless x, so the 4 x 4 tangent is T = J Q with J[:, d] = ds/db_d
+_BASIS = np.array([[1.0, 0.0, -1.0, 0.0], [0.0, 1.0, -1.0, 0.0], [0.0, 0.0, 0.0, 1.0]])
+_Q = np.array([[2 / 3, -1 / 3, -1 / 3, 0.0], [-1 / 3, 2 / 3, -1 / 3, 0.0], [0.0, 0.0, 0.0, 1.0]])
 
 
 class IwanTensorIncrement(NamedTuple):
     """``tensor_increment``'s result: deviatoric stress ``s1`` at the end and ``s_mean`` over the
     increment (n, 4) (Pa), ``dissipation`` (n,) (J/m^3), ``mean_tangent`` and ``end_tangent``
-    (n, 4, 4): d s_mean = T d(de), d s1 = T d(de) (plain matrix product over the 4 stored
-    components), ``z1`` the internal variables at the end, ``psi1`` the free energy at the end
+    (n, 4, 4): d s_mean = T d(de), d s1 = T d(de) for a traceless d(de) (plain matrix product over
+    the 4 stored components), ``z1`` the internal variables at the end, ``psi1`` the free energy at the end
     (J/m^3, deviatoric part)."""
 
     s1: np.ndarray
@@ -103,37 +107,57 @@ def _dot(a, b):
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + 2.0 * a[3] * b[3]
 
 
-@numba.njit(cache=True)
-def _c_log1p(x):
-    """ln(1 + x), complex, by its series below |x| = 1e-4 (the closed form cancels there)."""
-    if abs(x) < 1e-4:
-        return x * (1.0 - x * (0.5 - x * (1.0 / 3.0 - 0.25 * x)))
-    return cmath.log(1.0 + x)
+# The complex step carries an infinitesimal imaginary part (h |de|, h = 1e-20): to first order in
+# it every function is f(a + i b) = f(a) + i b f'(a), so the transcendental functions below are
+# evaluated that way on real arguments (cheaper than complex ones, and math.log1p/expm1 exact).
+@numba.njit(cache=True, inline="always")
+def _c_sqrt(z):
+    r = math.sqrt(z.real)
+    return complex(r, z.imag / (2.0 * r)) if r > 0.0 else complex(0.0, 0.0)
 
 
-@numba.njit(cache=True)
-def _c_om(U):
-    """1 - exp(-U), complex, by its series below |U| = 1e-4."""
-    if abs(U) < 1e-4:
-        return U * (1.0 - U * (0.5 - U * (1.0 / 6.0 - U / 24.0)))
-    return 1.0 - cmath.exp(-U)
+@numba.njit(cache=True, inline="always")
+def _c_exp(z):
+    e = math.exp(z.real)
+    return complex(e, z.imag * e)
 
 
-@numba.njit(cache=True)
-def _c_H(q):
-    """H(q) = arctan(sqrt q)/sqrt q (q >= 0), complex, by its series below |q| = 1e-3."""
-    if abs(q) < 1e-3:
-        return 1.0 - q * (1.0 / 3.0 - q * (1.0 / 5.0 - q * (1.0 / 7.0 - q * (1.0 / 9.0 - q * (1.0 / 11.0 - q / 13.0)))))
-    r = cmath.sqrt(q)
-    return cmath.atan(r) / r
+@numba.njit(cache=True, inline="always")
+def _c_log1p(z):
+    """ln(1 + z)."""
+    return complex(math.log1p(z.real), z.imag / (1.0 + z.real))
 
 
-@numba.njit(cache=True)
-def _c_phi(x):
-    """phi(x) = x - ln(1 + x) (x >= 0), complex, by its series below |x| = 1e-3."""
-    if abs(x) < 1e-3:
-        return x * x * (0.5 - x * (1.0 / 3.0 - x * (0.25 - x * (0.2 - x / 6.0))))
-    return x - cmath.log(1.0 + x)
+@numba.njit(cache=True, inline="always")
+def _c_om(z):
+    """1 - exp(-z)."""
+    return complex(-math.expm1(-z.real), z.imag * math.exp(-z.real))
+
+
+@numba.njit(cache=True, inline="always")
+def _c_H(z):
+    """H(q) = arctan(sqrt q)/sqrt q (q >= 0), by its series below q = 1e-3."""
+    q = z.real
+    if q < 1e-3:
+        H = 1.0 - q * (1.0 / 3.0 - q * (1.0 / 5.0 - q * (1.0 / 7.0 - q * (1.0 / 9.0 - q * (1.0 / 11.0 - q / 13.0)))))
+        dH = -1.0 / 3.0 + q * (2.0 / 5.0 - q * (3.0 / 7.0 - q * (4.0 / 9.0 - q * (5.0 / 11.0 - q * 6.0 / 13.0))))
+    else:
+        r = math.sqrt(q)
+        at = math.atan(r)
+        H = at / r
+        dH = (r / (1.0 + q) - at) / (2.0 * r * q)
+    return complex(H, z.imag * dH)
+
+
+@numba.njit(cache=True, inline="always")
+def _c_phi(z):
+    """phi(x) = x - ln(1 + x) (x >= 0), by its series below x = 1e-3."""
+    x = z.real
+    if x < 1e-3:
+        f = x * x * (0.5 - x * (1.0 / 3.0 - x * (0.25 - x * (0.2 - x / 6.0))))
+    else:
+        f = x - math.log1p(x)
+    return complex(f, z.imag * x / (1.0 + x))
 
 
 @numba.njit(cache=True)
@@ -144,7 +168,7 @@ def _crossing(ss, sE, EE, R2):
     disc = sE * sE + EE * rem
     if disc.real < 0.0:
         disc = 0.0 * disc
-    root = cmath.sqrt(disc)
+    root = _c_sqrt(disc + 0.0j)
     if sE.real >= 0.0:
         den = sE + root
         if den.real <= 0.0:
@@ -162,14 +186,14 @@ def _plastic(s0, E, R, t, s1, m, g):
     """The element from s0 (complex (4,)) along E = 2 k de over t in [0, 1], crossing the cap
     |s| = R at t (< 1): adds s1 and s_mean (module docstring) to ``s1`` and ``m`` (complex (4,));
     ``g`` a complex (4,) work array."""
-    eps = cmath.sqrt(_dot(E, E))
+    eps = _c_sqrt(_dot(E, E))
     sE = _dot(s0, E) + t * _dot(E, E)        # s* : E
     c = sE / (R * eps)
     for k in range(4):
         g[k] = (s0[k] + t * E[k]) / R - c * E[k] / eps
     T2 = _dot(g, g) / ((1.0 + c) * (1.0 + c))
     U = eps * (1.0 - t) / R
-    eU = cmath.exp(-U)
+    eU = _c_exp(-U)
     om = _c_om(U)
     T12 = T2 * eU * eU
     cos1 = (1.0 - T12) / (1.0 + T12)
@@ -195,7 +219,7 @@ def _branch(G_E, gamma_E, memory, A0, e0, de, s1, m):
     e1 = np.empty(4, dtype=np.complex128)
     for k in range(4):
         e1[k] = e0[k] + de[k]
-    g1 = cmath.sqrt(2.0 * _dot(e1, e1))
+    g1 = _c_sqrt(2.0 * _dot(e1, e1))
     G0 = G_E / (1.0 + A0 / gamma_E)
     dd = _dot(de, de)
     if g1.real <= A0 or dd.real == 0.0:
@@ -213,7 +237,7 @@ def _branch(G_E, gamma_E, memory, A0, e0, de, s1, m):
         t = tA + (1.0 - tA) * _GX[i]
         for k in range(4):
             et[k] = e0[k] + t * de[k]
-        I0 += _GW[i] / (1.0 + cmath.sqrt(2.0 * _dot(et, et)) / gamma_E)
+        I0 += _GW[i] / (1.0 + _c_sqrt(2.0 * _dot(et, et)) / gamma_E)
     I0 *= 1.0 - tA
     G1 = G_E / (1.0 + g1 / gamma_E)
     for k in range(4):
@@ -233,8 +257,8 @@ def _points(k, R, G_E, gamma_E, memory, z0, e0, de, z1, s1, sm, Tm, Te, psi1, D)
     ss1 = np.empty(4, dtype=np.complex128)
     mm = np.empty(4, dtype=np.complex128)
     work_g = np.empty(4, dtype=np.complex128)
-    S1 = np.empty((4, 4), dtype=np.complex128)     # S1[d]: s1 with the complex step along component d
-    SM = np.empty((4, 4), dtype=np.complex128)
+    S1 = np.empty((3, 4), dtype=np.complex128)     # S1[d]: s1 with the complex step along b_d
+    SM = np.empty((3, 4), dtype=np.complex128)
     for q in range(de.shape[0]):
         dd = _dot(de[q], de[q])
         h = _CSTEP * math.sqrt(dd)
@@ -251,21 +275,21 @@ def _points(k, R, G_E, gamma_E, memory, z0, e0, de, z1, s1, sm, Tm, Te, psi1, D)
             t = 2.0
             if dd > 0.0:
                 E2 = 4.0 * k[j] * k[j] * dd
-                t = _crossing(_dot(s0, s0) + 0.0j, 2.0 * k[j] * _dot(s0, de[q]) + 0.0j, E2 + 0.0j, R[j] * R[j]).real
+                t = _crossing(_dot(s0, s0), 2.0 * k[j] * _dot(s0, de[q]), E2, R[j] * R[j]).real
             if t >= 1.0:
                 for c in range(4):
                     v = s0[c] + 2.0 * k[j] * de[q, c]
                     z1[q, 4 * j + c] = v
-                    for d in range(4):
+                    for d in range(3):
                         S1[d, c] += v
                         SM[d, c] += s0[c] + k[j] * de[q, c]
                 Gel += k[j]
                 p1 += (_dot(s0, s0) + 4.0 * k[j] * _dot(s0, de[q]) + 4.0 * k[j] * k[j] * dd) / (4.0 * k[j])
                 continue
-            for d in range(4):
+            for d in range(3):
                 for c in range(4):
                     cs0[c] = s0[c]
-                    cE[c] = 2.0 * k[j] * (de[q, c] + (1j * h if c == d else 0.0))
+                    cE[c] = 2.0 * k[j] * (de[q, c] + 1j * h * _BASIS[d, c])
                 ss1[:] = 0.0
                 mm[:] = 0.0
                 tc = _crossing(_dot(cs0, cs0), _dot(cs0, cE), _dot(cE, cE), R[j] * R[j])
@@ -282,10 +306,10 @@ def _points(k, R, G_E, gamma_E, memory, z0, e0, de, z1, s1, sm, Tm, Te, psi1, D)
         GA0 = G_E / (1.0 + A0 / gamma_E) if memory else G_E
         psi0 += GA0 * _dot(e0[q], e0[q])
         A1 = A0
-        for d in range(4):
+        for d in range(3):
             for c in range(4):
                 ce0[c] = e0[q, c]
-                cde[c] = de[q, c] + (1j * h if (c == d and dd > 0.0) else 0.0)
+                cde[c] = de[q, c] + (1j * h * _BASIS[d, c] if dd > 0.0 else 0.0)
             ss1[:] = 0.0
             mm[:] = 0.0
             Ac = _branch(G_E, gamma_E, memory, A0, ce0, cde, ss1, mm)
@@ -307,13 +331,15 @@ def _points(k, R, G_E, gamma_E, memory, z0, e0, de, z1, s1, sm, Tm, Te, psi1, D)
             sm[q, c] = SM[0, c].real
             work += (2.0 if c == 3 else 1.0) * sm[q, c] * de[q, c]
         for c in range(4):
-            for d in range(4):
+            for x in range(4):
+                te, tm = 0.0, 0.0
                 if dd > 0.0:
-                    Te[q, c, d] = S1[d, c].imag / h
-                    Tm[q, c, d] = SM[d, c].imag / h
-                else:
-                    Te[q, c, d] = 0.0
-                    Tm[q, c, d] = 0.0
+                    for d in range(3):
+                        te += S1[d, c].imag * _Q[d, x]
+                        tm += SM[d, c].imag * _Q[d, x]
+                    te, tm = te / h, tm / h
+                Te[q, c, x] = te
+                Tm[q, c, x] = tm
             if dd > 0.0:
                 Te[q, c, c] += 2.0 * Gel
                 Tm[q, c, c] += Gel

@@ -258,11 +258,20 @@ def test_a_masing_core_agrees_with_beam1d_on_the_iwan_example():
             assert r2["loss_factor"] == pytest.approx(r1["loss_factor"], rel=3e-2)
 
 
-def test_a_masing_core_transient_in_plane2d_is_refused():
+def test_a_masing_core_transient_runs_in_plane2d_and_refuses_the_pressure_coupling():
+    # the Iwan example's default law (217 Jenkins elements) through the scene route; the tensor
+    # law's oracles are in tests/constitutive/test_masing_tensor.py and tests/plane2d/test_transient_iwan.py
     import beamdamp
 
-    raw = _iwan("plane2d", [1e-4], elements=12, layer_elements=[1, 2, 1], plane="strain")
-    raw["analysis"] = {"type": "transient", "duration": 0.01,
+    raw = _iwan("plane2d", [1e-4], elements=4, layer_elements=[1, 2, 1], plane="strain")
+    raw["analysis"] = {"type": "transient", "duration": 0.003, "steps_per_period": 40, "progress": False,
+                       "checkpoint_every": 0,
                        "excitation": {"kind": "initial-deflection", "mode": 1, "amplitude": 1e-4}}
-    with pytest.raises(ValueError, match=r"materials\.beads\.model = 'iwan'.*beam1d"):
+    summary = beamdamp.run(raw)
+    assert summary["model"]["kind"] == "plane2d"
+    assert summary["energy"]["balance_error"] < 1e-7 and summary["energy"]["dissipated"] > 0.0
+    assert summary["pressure_coupling"]["enabled"] is False
+    raw["model"]["pressure_coupling"] = True
+    with pytest.raises(ValueError, match=r"pressure_coupling = true needs a core law with a friction limit mu_D P.*"
+                                         r"materials\.beads is MasingLaw"):
         beamdamp.run(raw)

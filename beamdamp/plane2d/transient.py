@@ -92,8 +92,8 @@ class TensorState(NamedTuple):
     the accumulated ``dissipated`` energy per volume (J/m^3), ``p_min``, the least mean stress
     p = P0 - K tr eps each point has reached at the committed steps (Pa; granular core, else 0),
     ``e_yy``, the out-of-plane strain of a granular core in plane stress (0 in plane strain), and
-    ``z``, the internal variables of a Masing/Iwan core (``constitutive.masing_tensor``; None
-    otherwise; its ``s_D`` is then the law's whole deviatoric stress)."""
+    ``z``, the internal variables of a Masing/Iwan core (``constitutive.masing_tensor``; (n_q, 0)
+    otherwise, an array so that a checkpoint stores it; ``s_D`` is then the law's whole deviator)."""
 
     gamma: np.ndarray
     e_xx: np.ndarray
@@ -102,7 +102,7 @@ class TensorState(NamedTuple):
     dissipated: np.ndarray
     p_min: np.ndarray
     e_yy: np.ndarray
-    z: np.ndarray | None = None
+    z: np.ndarray
 
 
 def _splu(J):
@@ -179,7 +179,7 @@ class Plane2DCore:
     def initial_state(self) -> TensorState:
         z = np.zeros(self._nq)
         p = np.full(self._nq, self.P0) if self.granular else z.copy()
-        iv = None
+        iv = np.zeros((self._nq, 0))
         if self.iwan:
             from constitutive.masing_tensor import tensor_initial_state
 
@@ -305,7 +305,7 @@ class Plane2DCore:
         else:       # not reached: a NaN force, which the Newton loop answers by halving the step
             tr1, dev1, p1, step = self._point_step(state, tr0, dev0, exx, np.full_like(eyy, np.nan), ezz, gam)
         trial = TensorState(gam, exx, ezz, step.s1, state.dissipated + step.dissipation, np.minimum(state.p_min, p1),
-                            eyy, step.z1 if self.iwan else None)
+                            eyy, step.z1 if self.iwan else state.z)
         self.timings["point_kernels"] += time.perf_counter() - t0
         return Kfu, (tr0, dev0), (tr1, dev1), step, trial
 

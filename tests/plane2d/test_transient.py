@@ -396,10 +396,20 @@ def test_thin_granular_core_decay_agrees_with_beam1d(plane):
     # period (benchmarks/bench_plane2d_transient.py's settings): free decay from 1 mm at the tip; the equivalent-linear 2D and 1D models agree within 0.25-1.8 % in eta there, the 1D
     # equivalent-linear model is 0.4-12 % from its transient (docs/granular-core.md): the two
     # transients must agree within the first, measured -1.1 % .. 0 % (bench_plane2d_transient.py)
+    decay_against_beam1d(plane)
+
+
+def decay_against_beam1d(plane: str, core: dict | None = None) -> dict:
+    """The summaries {"beam1d", "plane2d"} of the example cantilever's free decay from 1 mm at the
+    tip (faces nu = 0, 30 elements, 100 steps per period, 6.5 periods) with ``core`` (a materials
+    table; default the example's granular Dahl core) in both models, asserted to agree per decay
+    window: amplitude 1 %, f 0.5 %, eta 3 %; the plane2d balance < 1e-7."""
     with open(DECAY, "rb") as handle:
         base = tomllib.load(handle)
     base["output"] = {"vtk": False, "plots": False}
     base["materials"]["aluminium"]["nu"] = 0.0
+    if core is not None:
+        base["materials"]["glass-beads"] = core
     base["analysis"].update(duration=6.5 / 78.0, steps_per_period=100, progress=False, checkpoint_every=0)
     base["analysis"]["excitation"]["amplitude"] = 1e-3
     out = {}
@@ -415,6 +425,7 @@ def test_thin_granular_core_decay_agrees_with_beam1d(plane):
         assert b["frequency_hz"] == pytest.approx(a["frequency_hz"], rel=5e-3)
         assert b["loss_factor"] == pytest.approx(a["loss_factor"], rel=0.03)
     assert out["plane2d"]["energy"]["balance_error"] < 1e-7
+    return out
 
 
 def test_elastic_forced_response_is_the_frf():

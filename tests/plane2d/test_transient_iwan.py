@@ -6,7 +6,6 @@ with the same law (slow); pressure coupling refused in one line (the law has no 
 
 from __future__ import annotations
 
-import copy
 import sys
 import tomllib
 from pathlib import Path
@@ -21,7 +20,7 @@ import beamdamp
 from beamdamp.plane2d.transient import Plane2DCore
 
 sys.path.insert(0, str(Path(__file__).parent))
-from test_transient import DECAY, _free_decay, _thick  # noqa: E402
+from test_transient import DECAY, _free_decay, _thick, decay_against_beam1d  # noqa: E402
 
 # the masing-split form (b = 1, an elastic branch with memory) on few nodes (the cost is per element)
 LAW = MasingLaw(G_max=1.4e5, gamma_r=2e-3, a=1.3, b=1.0, G_E=6e4, gamma_E=3e-3, nodes_per_decade=4, node_min=1e-5)
@@ -54,3 +53,28 @@ def test_iwan_core_refuses_the_pressure_coupling_in_one_line():
     sc["model"] = {"kind": "plane2d", "elements": 6, "layer_elements": [1, 2, 1], "pressure_coupling": True}
     with pytest.raises(ValueError, match="materials.glass-beads is MasingLaw .its G_max, gamma_r hold at the"):
         beamdamp.run(sc)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("plane", ["strain", "stress"])
+def test_thin_iwan_core_decay_agrees_with_beam1d(plane):
+    # the Dahl test's scene (test_transient.test_thin_granular_core_decay_agrees_with_beam1d) with a
+    # masing-split Iwan core in both models (few nodes: the 2D cost is per element); the two
+    # transients must agree within the 1D model's accuracy, as for Dahl
+    core = {"model": "iwan", "G_max": 4e7, "gamma_r": 1e-4, "a": 1.3, "b": 1.0, "G_E": 1.8e7, "gamma_E": 3e-4,
+            "nodes_per_decade": 4, "node_min": 1e-6, "density": 1500, "K": 1.21e8}
+    decay_against_beam1d(plane, core)
+
+
+def test_core_states_are_plain_arrays_that_a_checkpoint_stores(tmp_path):
+    # save_checkpoint writes every TensorState field with np.savez; load reads without pickles
+    from constitutive import DahlLaw
+
+    model = _thick(n=4, plane="strain")
+    for law in (LAW, DahlLaw(G_E=6e4, G_D=1.4e5, mu_D=0.15, P=3e3), None):
+        core = Plane2DCore(model, law, bulk_modulus=6e5) if law is not None else Plane2DCore(model)
+        state = core.initial_state()
+        np.savez(tmp_path / "s.npz", **{k: np.asarray(v) for k, v in state._asdict().items()})
+        with np.load(tmp_path / "s.npz") as data:
+            back = type(state)(**{k: data[k] for k in data.files})
+        assert all(np.array_equal(a, b) for a, b in zip(state, back))

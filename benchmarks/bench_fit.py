@@ -13,7 +13,9 @@ Measured side by side in one run, on the same noisy loop (nominal paper paramete
   as the baseline the least-squares refinement replaces.
 Medians over --repeat runs; prints a markdown table with ratios and the machine load.
 
-    python benchmarks/bench_fit.py [--repeat 5]
+    python benchmarks/bench_fit.py [--repeat 5] [--samples 2000]
+
+(--samples: per cycle; the test suite's smoke run uses fewer, its timings are not read.)
 """
 
 from __future__ import annotations
@@ -72,8 +74,9 @@ def nelder_mead(loop):
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--repeat", type=int, default=5)
+    parser.add_argument("--samples", type=int, default=2000, help="samples per cycle of the loop (default 2000)")
     args = parser.parse_args(argv)
-    loop = make_loop()
+    loop = make_loop(samples=args.samples)
     law = DahlLaw(**NOMINAL)
     fit_loop(loop, pressure=929e6)  # compile / warm caches once
     t_eval, _ = timed(lambda: law.stress_history(loop.gamma), max(args.repeat, 20))
@@ -118,7 +121,8 @@ def main(argv=None):
     load = os.getloadavg()
     print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
           f"load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}")
-    print(f"loop: 5 cycles x 2000 samples (10 001 samples), 0.5 % noise, fit of cycles 2-5; median of {args.repeat}\n")
+    print(f"loop: 5 cycles x {args.samples} samples ({loop.gamma.size} samples), 0.5 % noise, fit of cycles 2-5; "
+          f"median of {args.repeat}\n")
     print("| step | wall time (s) | ratio to one model evaluation | max rel. parameter error |")
     print("|---|---|---|---|")
     print(f"| one model evaluation (stress_history) | {t_eval:.2e} | 1 | |")

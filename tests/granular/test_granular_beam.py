@@ -170,9 +170,10 @@ def test_amplitudes_must_be_positive(beam20, glass_harmonic):
         amplitude_curves(CoreBeam(beam20, glass_harmonic), [0.0, 1e-4])
 
 
-def sdof_decay_ratio(law, oracle, x0, spp=200, periods=40):
+def sdof_decay_ratio(law, oracle, x0, spp=200, periods=12):
     """Log-decrement loss factor of m x'' + k_f x + tau(x) = 0 over the equivalent-linear
-    G''/(k_f + G') at the mean amplitude of the sixth cycle."""
+    G''/(k_f + G') at the mean amplitude of the sixth cycle (12 periods of the G_T oscillator hold
+    its 7 peaks: the period is at most sqrt(3/2) of that; 40 gave the same ratios bit for bit)."""
     from scipy.signal import find_peaks
 
     from beamdamp.newmark import energy_consistent, integrate

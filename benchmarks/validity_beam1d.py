@@ -29,10 +29,10 @@ import numpy as np
 
 from beamdamp.plane2d.validity import MAP_AXES, MAP_FILE, MAP_FORMAT, MAP_SETTINGS, load_map, map_point
 
-H_RATIOS = (0.0025, 0.005, 0.01, 0.02, 0.04, 0.1)
+H_RATIOS = (0.0025, 0.005, 0.01, 0.02, 0.04, 0.063, 0.1)
 G_RATIOS = (1e-6, 3e-6, 1e-5, 3e-5, 1e-4)
 NUS = (0.3, 0.49)
-HF_RATIOS = (0.0025, 0.005, 0.01)
+HF_RATIOS = (0.0025, 0.0035, 0.005, 0.007, 0.01)
 ROOT = Path(__file__).resolve().parents[1]
 
 

@@ -55,6 +55,7 @@ Example::
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import math
 from dataclasses import dataclass
@@ -163,11 +164,13 @@ def _expm(A: np.ndarray) -> np.ndarray:
     return E
 
 
-def transfer_matrix(layers, k: float, lam, plane: str = "stress", imag_share: float = 1.0) -> np.ndarray:
+def transfer_matrix(layers, k: float, lam, plane: str = "stress", imag_share: float = 1.0,
+                    g_ref: float | None = None) -> np.ndarray:
     """P(lambda) = prod expm(A_j h_j) from the bottom surface to the top one, for the scaled state
-    (U, W, T/G_ref, S/G_ref), G_ref = max |G_j|; ``lam`` scalar or array of omega^2 (rad^2/s^2)."""
+    (U, W, T/G_ref, S/G_ref), G_ref = max |G_j| (``g_ref``: another scale, e.g. that of a whole
+    stack of which ``layers`` is a part); ``lam`` scalar or array of omega^2 (rad^2/s^2)."""
     lam = np.asarray(lam)
-    g_ref = _scale(layers)
+    g_ref = _scale(layers) if g_ref is None else g_ref
     P = None
     for layer in layers:
         g = abs(layer.G)
@@ -199,13 +202,16 @@ def additive_compound(A: np.ndarray) -> np.ndarray:
     return np.einsum("IJab,...ab->...IJ", _COMPOUND, A)
 
 
-def boundary_bivector(layers, k: float, lam, plane: str = "stress", imag_share: float = 1.0) -> np.ndarray:
+def boundary_bivector(layers, k: float, lam, plane: str = "stress", imag_share: float = 1.0,
+                      g_ref: float | None = None, start: np.ndarray | None = None) -> np.ndarray:
     """Y(top) = P^(2) (e_U ^ e_W): the 2 x 2 minors of P[:, 0:2] (rows paired as ``_PAIRS``), shape
     lam.shape + (6,), propagated layer by layer with exp(A_j^[2] h_j) (module docstring) for the
-    scaled state (U, W, T/G_ref, S/G_ref); its last component is D(lambda) for k > 0."""
+    scaled state (U, W, T/G_ref, S/G_ref); its last component is D(lambda) for k > 0. ``start``:
+    the bivector at the bottom of ``layers`` (default e_U ^ e_W, the free bottom surface), so that
+    a stack can be propagated in parts; ``g_ref`` as in ``transfer_matrix``."""
     lam = np.asarray(lam)
-    g_ref = _scale(layers)
-    Y = None
+    g_ref = _scale(layers) if g_ref is None else g_ref
+    Y = None if start is None else np.asarray(start)
     for layer in layers:
         g = abs(layer.G)
         step = _expm(additive_compound(_system(layer, k, lam, plane, g, imag_share) * layer.thickness))
@@ -392,34 +398,62 @@ def strip_response(layers, length: float, width: float, f_hz, x_force: float, x_
 
     The force per unit width, (1/b) delta(x - x_F), is the sine series
     sum_n q_n sin(k_n x), q_n = 2 sin(k_n x_F)/(b L), k_n = n pi/L (n = 1..n_terms). For each n and
-    omega the state at the bottom is (U0, W0, 0, 0) (traction-free) and the top conditions
-    T = 0, S = q_n (sigma_zz carries the load) give the 2 x 2 system P[2:4, 0:2] (U0, W0) = (0, q_n);
-    W(z_out) = P_z[1, 0:2] (U0, W0) with P_z the transfer matrix from the bottom to z_out.
+    omega the state at the bottom is U0 e_U + W0 e_W (traction-free), and the solutions a, b started
+    with e_U, e_W must meet T = 0, S = q_n at the top (sigma_zz carries the load). By Cramer's rule,
+    with Y = a ^ b (the bivector of ``boundary_bivector``, Y_ij = a_i b_j - a_j b_i) and Q the
+    transfer matrix from z_out to the top,
+
+        W(z_out) = q_n (Q y_v)_T / Y_TS(top),   y_v = (Y_UW, 0, -Y_WT, -Y_WS)(z_out)
+
+    (y_v = b_W a - a_W b, the bottom solution with no W at z_out; Y_TS(top) = D). Y is propagated
+    as minors, not formed from the 4 x 4 product, whose 2 x 2 solve loses the digits that D's minors
+    cancel (~ exp(2 k h) eps relative: the response of a thick soft core's high terms).
 
     Example: ``strip_response([al, core, al], 0.2, 0.01, [40.0], 0.1, [0.1], 11e-3)``."""
     f = np.atleast_1d(np.asarray(f_hz, dtype=float))
     x_out = np.atleast_1d(np.asarray(x_out, dtype=float))
-    lam = (2.0 * math.pi * f) ** 2
+    lam = (2.0 * math.pi * f) ** 2 + 0j
     z = np.cumsum([0.0] + [la.thickness for la in layers])
     if not 0.0 <= z_out <= z[-1]:
         raise ValueError(f"z_out must lie in [0, {z[-1]}] m (got {z_out})")
-    below = [la for la, top in zip(layers, z[1:]) if top <= z_out]
-    j = len(below)
-    partial = below + ([Layer(z_out - z[j], layers[j].G, layers[j].nu, layers[j].density)]
-                       if j < len(layers) and z_out > z[j] else [])
-    g_ref = _scale(layers)
+    below, above = _split(layers, z_out)
     H = np.zeros((f.size, x_out.size), dtype=complex)
     for n in range(1, n_terms + 1):
         k = n * math.pi / length
-        P = transfer_matrix(layers, k, lam.astype(complex), plane)              # (n_f, 4, 4)
-        q = 2.0 * math.sin(k * x_force) / (width * length) / g_ref              # S scaled by G_ref
-        rhs = np.broadcast_to(np.array([0.0, q], dtype=complex), (f.size, 2))
-        y0 = np.linalg.solve(P[:, 2:4, 0:2], rhs[..., None])[..., 0]             # (U0, W0)
-        if partial:
-            Pz = transfer_matrix(partial, k, lam.astype(complex), plane)
-            # the partial stack's own scaling differs only in T, S, which vanish at the bottom
-            W = np.einsum("fj,fj->f", Pz[:, 1, 0:2], y0)
-        else:
-            W = y0[:, 1]
-        H += W[:, None] * np.sin(k * x_out)[None, :]
+        q = 2.0 * math.sin(k * x_force) / (width * length)
+        H += q * response_term(below, above, k, lam, plane)[:, None] * np.sin(k * x_out)[None, :]
     return H
+
+
+def response_term(below, above, k: float, lam, plane: str = "stress") -> np.ndarray:
+    """W at the cut between the stacks ``below`` and ``above`` (bottom first) per unit top load
+    S = 1 Pa sin(k x), traction-free bottom, T = 0 at the top: q_n = 1 of ``strip_response``'s
+    Cramer's rule (its docstring), shape lam.shape (m/Pa), complex ``lam`` = omega^2 allowed.
+
+    Example: ``response_term([al, core], [al], 10 * np.pi / 0.2, np.array([1e6 + 0j]))``."""
+    layers = list(below) + list(above)
+    g_ref = _scale(layers)
+    lam = np.atleast_1d(np.asarray(lam, dtype=complex))
+    start = np.zeros(lam.shape + (6,), dtype=complex)
+    start[..., 0] = 1.0                                                             # e_U ^ e_W
+    Y = boundary_bivector(below, k, lam, plane, g_ref=g_ref, start=start)          # at the cut
+    y_v = np.stack([Y[..., 0], np.zeros(lam.shape), -Y[..., 3], -Y[..., 4]], axis=-1)
+    D = boundary_bivector(above, k, lam, plane, g_ref=g_ref, start=Y)[..., 5]
+    row_T = transfer_matrix(above, k, lam, plane, g_ref=g_ref)[..., 2, :] if above else np.eye(4)[2]
+    return np.einsum("...j,...j->...", row_T, y_v) / (D * g_ref)                   # S scaled by G_ref
+
+
+def _split(layers, z: float) -> tuple[list, list]:
+    """The stack cut at height ``z`` (m from the bottom): (layers below, layers above)."""
+    below, above, bottom = [], [], 0.0
+    for layer in layers:
+        top = bottom + layer.thickness
+        if top <= z:
+            below.append(layer)
+        elif bottom >= z:
+            above.append(layer)
+        else:
+            below.append(dataclasses.replace(layer, thickness=z - bottom))
+            above.append(dataclasses.replace(layer, thickness=top - z))
+        bottom = top
+    return below, above

@@ -175,3 +175,30 @@ def test_thin_faces_on_a_core_a_million_times_softer_at_high_wavenumber():
     split = strip_modes([face] + [Layer(5e-3, G, 0.45, 100.0)] * 4 + [face], 0.2 / 100, "stress", f_max=5500,
                         wavenumbers=[1])
     assert [m.eigenvalue for m in split] == pytest.approx([m.eigenvalue for m in elastic if m.n == 1], rel=1e-9)
+
+
+def _stability_benchmark():
+    import importlib.util
+    import sys
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[2] / "benchmarks" / "strip_response_stability.py"
+    spec = importlib.util.spec_from_file_location("_strip_response_stability", path)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.mark.parametrize("f_hz, n", [(500.0, 51), (5000.0, 201), (5000.0, 251)])
+def test_forced_response_term_keeps_its_digits_at_large_k_h(f_hz, n):
+    """One sine term of ``strip_response`` (the map's corner sandwich, elastic core of 70 kPa,
+    k h_c = 16, 63, 79) against the defining 4 x 4 product and 2 x 2 solve carried out in 80-digit
+    decimal arithmetic (benchmarks/strip_response_stability.py): within 1e-10 (measured <= 8e-13;
+    the same product in floats is 0.4 and 1.6 off at 5 kHz, n = 201, 251: it cancels the
+    digits that the propagated minors keep)."""
+    bench = _stability_benchmark()
+    ref = bench.reference_term(n, f_hz)
+    assert bench.minors_term(n, f_hz) == pytest.approx(ref, rel=1e-10)
+    if f_hz == 5000.0:
+        assert abs(bench.product_term(n, f_hz) / ref - 1) > 0.1      # the former code: the reason for the change

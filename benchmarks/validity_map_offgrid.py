@@ -5,9 +5,12 @@
 At the four off-grid points of docs/plane2d.md ("Between grid points") and ``--points`` random ones
 (each coordinate 30-70 % of the way across a random grid cell, in log h_c/L, log G_c/E_f, log h_f/L;
 nu_c uniform in [0.3, 0.49]), ``map_point`` (beam1d against the exact strip) is compared with
-``load_map().expected`` (linear in log |error|) and, as the alternative measured, a monotone cubic
-(PCHIP) along log h_c/L, log G_c/E_f and log h_f/L, linear in nu_c. Prints, for every |eta error|
-above 1 %, both readings against the direct value, and the ratios' minimum, median and maximum.
+``load_map().expected`` (its reading: log x, x = |error|/(1 - |error|), linear in the log
+parameters) and, as the alternative measured, a monotone cubic (PCHIP) of log |error| along
+log h_c/L, log G_c/E_f and log h_f/L, linear in nu_c. Prints, for every |eta error| above 1 %,
+both readings against the direct value, and the ratios' minimum, median and maximum. These points
+chose the reading; the margin that makes it a bound is measured on other points
+(``validity_holdout.json``).
 """
 
 from __future__ import annotations

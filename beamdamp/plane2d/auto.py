@@ -3,9 +3,11 @@
 With ``kind = "auto"`` and ``fidelity = "auto"`` (its default) the runner asks ``choose_kind``
 before building: beam1d's expected relative error on the loss factor, interpolated in the validity
 map (``beamdamp.plane2d.validity.load_map``: measured errors of beam1d against the exact strip in
-(h_c/L, G_c/E_f, nu_c, h_f/L) x flexural mode n), is compared with ``eta_tolerance`` (default 0.02):
+(h_c/L, G_c/E_f, nu_c, h_f/L) x flexural mode n) and lifted by the map's measured margin to a
+bound (``ValidityMap.expected``: not below the directly measured error at any held-out point), is
+compared with ``eta_tolerance`` (default 0.02):
 
-    expected |eta_1D/eta - 1| > eta_tolerance  ->  plane2d,   else  beam1d
+    bound on |eta_1D/eta - 1| = margin * map estimate > eta_tolerance  ->  plane2d,   else  beam1d
 
 at the scene's core thickness h_c/L, storage modulus G_c' over the faces' E_f (their mean), nu_c,
 face thickness h_f/L (their mean) and the highest flexural mode the analysis covers (modal: mode n
@@ -19,8 +21,9 @@ warning. The other ``fidelity`` values (linear, equivalent-linear, transient: th
 analyses) keep beam1d, as ``kind = "beam1d"`` does.
 
 summary.json: ``model.kind`` is the chosen kind ("beam1d" or "plane2d"); ``fidelity.model_choice``
-= {requested, choice, reason, expected_error: {loss_factor, frequency, mode, source, map},
-eta_tolerance, parameters}.
+= {requested, choice, reason, expected_error: {loss_factor, frequency (the bounds, which decide),
+estimate: {loss_factor, frequency} (the map's reading), margin, mode, source, map}, eta_tolerance,
+parameters}.
 
 Example (TOML)::
 
@@ -141,24 +144,26 @@ def choose_kind(scene):
     params, expected, warnings = _expected_error(scene, mode)
     elastic = params["eta_c"] == 0
     decisive = "frequency" if elastic else "loss_factor"
-    error = expected[decisive]
+    error, estimate, margin = expected[decisive + "_bound"], expected[decisive], expected["margin"][decisive]
     record["parameters"] = {k: v for k, v in params.items()}
     record["expected_error"] = {
-        "loss_factor": None if elastic else expected["loss_factor"], "frequency": expected["frequency"],
-        "mode": mode, "counted": counted,
+        "loss_factor": None if elastic else expected["loss_factor_bound"], "frequency": expected["frequency_bound"],
+        "estimate": {"loss_factor": None if elastic else expected["loss_factor"], "frequency": expected["frequency"]},
+        "margin": expected["margin"], "mode": mode, "counted": counted,
         "source": (f"validity map of beam1d against the exact simply supported strip (plane stress), "
                    f"interpolated at h_c/L = {params['h_c/L']:.3g}, G_c/E_f = {params['G_c/E_f']:.3g}, "
                    + (f"nu_c = {params['nu_c']:.3g}" if params["nu_c"] is not None else
                       "nu_c not given (the largest over the map's nu_c)")
                    + f", h_f/L = {params['h_f/L']:.3g}, flexural mode {mode} (the error of the kinematics, "
-                   f"whatever the support; measured at eta_c = {expected['settings']['eta_c']:g})"),
+                   f"whatever the support; measured at eta_c = {expected['settings']['eta_c']:g}); bound = "
+                   f"{margin:.3g} x the map's reading, the margin measured on held-out points"),
         "map": {"file": "beamdamp/plane2d/validity_map.json", "runs": expected["runs"]},
     }
     what = "frequency" if elastic else "loss factor"
     need_2d = error > tol
-    summary = (f"beam1d's expected {what} error at flexural mode {mode} is {error:.2%} "
-               f"{'>' if need_2d else '<='} eta_tolerance {tol:.2%}" + (" (elastic core: no loss factor, the "
-                                                                        "frequency error decides)" if elastic else ""))
+    summary = (f"beam1d's expected {what} error at flexural mode {mode} is at most {error:.2%} "
+               f"(map {estimate:.2%} x margin {margin:.3g}) {'>' if need_2d else '<='} eta_tolerance {tol:.2%}"
+               + (" (elastic core: no loss factor, the frequency error decides)" if elastic else ""))
     refusal = _plane2d_refusal(scene)
     if need_2d and refusal is None:
         if params["nu_c"] is None:
@@ -181,8 +186,9 @@ def beam1d_kinematics_warnings(scene) -> list[str]:
     when the validity map expects beam1d's kinematics (shear-only core, one common deflection) to
     miss ``DEFAULT_ETA_TOLERANCE`` on the loss factor (on the frequency for an elastic core) at the
     highest flexural mode the analysis covers (``_mode_number``), naming the kinds that model the
-    core's thickness motion. No warning where the map expects beam1d to hold. A scene whose core
-    has no Poisson's ratio is read at the map's worst nu_c.
+    core's thickness motion. No warning where the map's bound (``ValidityMap.expected``: its reading
+    times the measured margin) is within the tolerance. A scene whose core has no Poisson's ratio is
+    read at the map's worst nu_c.
 
     Example: ``beam1d_kinematics_warnings(load_scene("examples/plane2d_thick_core.toml"))``."""
     elastic = scene.core.model == "elastic"
@@ -190,16 +196,16 @@ def beam1d_kinematics_warnings(scene) -> list[str]:
     what = "frequency" if elastic else "loss factor"
     # the errors grow with the mode number: where the map's highest mode holds, every mode does, and
     # the modes an frf covers need not be counted (a beam1d eigen-solve)
-    if _expected_error(scene)[1][decisive] <= DEFAULT_ETA_TOLERANCE:
+    if _expected_error(scene)[1][decisive + "_bound"] <= DEFAULT_ETA_TOLERANCE:
         return []
     mode, counted = _mode_number(scene)
     params, expected, _ = _expected_error(scene, mode)
-    error = expected[decisive]
+    error = expected[decisive + "_bound"]
     if error <= DEFAULT_ETA_TOLERANCE:
         return []
     where = (f"h_c/L = {params['h_c/L']:.3g}, G_c/E_f = {params['G_c/E_f']:.3g}, flexural mode {mode} ({counted})"
              + (f"; {_outside(expected)}: its nearest value" if expected["outside"] else ""))
-    return [f"model beam1d past its kinematics: the validity map expects a {what} error of {error:.1%} "
+    return [f"model beam1d past its kinematics: the validity map expects a {what} error of up to {error:.1%} "
             f"(> {DEFAULT_ETA_TOLERANCE:.0%}) at {where}; model.kind = \"plane2d\" (or \"auto\") models the "
             "core's thickness motion (docs/plane2d.md, validity map)"]
 

@@ -24,6 +24,8 @@ Example::
 from __future__ import annotations
 
 import json
+import dataclasses
+import functools
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -84,6 +86,8 @@ MAP_FORMAT = "beamdamp-validity-map/1"
 MAP_SETTINGS = {"E_f": 70e9, "nu_f": 0.33, "rho_f": 2700.0, "length": 0.2, "eta_c": 0.3, "rho_c": 1000.0,
                 "plane": "stress", "support": "simply-supported", "beam1d_elements": 100, "modes": 4}
 MAP_AXES = ("h_c/L", "G_c/E_f", "nu_c", "h_f/L")
+HOLDOUT_FILE = Path(__file__).with_name("validity_holdout.json")
+HOLDOUT_FORMAT = "beamdamp-validity-holdout/1"
 _FLOOR = 1e-7          # |error| floor of the log interpolation (below the 1D model's mesh error)
 
 
@@ -102,17 +106,27 @@ def map_point(h_ratio: float, g_ratio: float, nu_c: float, hf_ratio: float,
 class ValidityMap:
     """The measured errors of beam1d against plane elasticity on a grid of (h_c/L, G_c/E_f, nu_c,
     h_f/L) x flexural mode n (``validity_map.json``, written by ``benchmarks/validity_beam1d.py``
-    with its provenance: command, commit, date).
+    with its provenance: command, commit, date), and the factor by which its reading between grid
+    points may be low (``margin``, measured on held-out points: ``measured_margin``).
 
-    ``expected(h_ratio, g_ratio, nu_c, hf_ratio, mode)`` interpolates log |error| linearly in
-    (log h_c/L, log G_c/E_f, nu_c, log h_f/L) at flexural mode ``mode``; outside the grid it takes
+    ``expected(h_ratio, g_ratio, nu_c, hf_ratio, mode)`` interpolates linearly in (log h_c/L,
+    log G_c/E_f, nu_c, log h_f/L) at flexural mode ``mode`` log |f error| and, for eta, log x with
+    x = |error|/(1 - |error|) (``_log_missing``: exact for an x that is a power of those
+    parameters) (the estimate), and multiplies it by ``margin`` (the bound):
+
+        bound = margin * estimate,   margin = max(1, max over held-out points of |error| / estimate)
+
+    (for eta at most 1: beam1d's eta lies between 0 and the exact one)
+    so the bound is not below the directly measured error (>= ``MARGIN_FLOOR``) at any held-out
+    point (``validity_holdout.json``: 80 random points, neither grid points nor used to choose the
+    reading); outside the grid it takes
     the nearest grid value and says so (``outside``: which parameter, its value and the map's range).
 
     Example::
 
         vmap = load_map()
         e = vmap.expected(0.1, 2.9e-6, 0.45, 0.005, mode=3)
-        e["loss_factor"], e["frequency"], e["outside"]
+        e["loss_factor"], e["loss_factor_bound"], e["frequency"], e["outside"]
     """
 
     axes: dict
@@ -120,6 +134,7 @@ class ValidityMap:
     loss_factor: np.ndarray        # eta_1D/eta - 1
     provenance: dict
     settings: dict
+    margin: dict = dataclasses.field(default_factory=lambda: {"loss_factor": 1.0, "frequency": 1.0})
 
     @classmethod
     def from_dict(cls, data: dict) -> "ValidityMap":
@@ -142,8 +157,9 @@ class ValidityMap:
         return self.frequency.shape[-1]
 
     def expected(self, h_ratio: float, g_ratio: float, nu_c: float | None, hf_ratio: float, mode: int) -> dict:
-        """Interpolated |f error| and |eta error| of beam1d's flexural mode ``mode`` (class docstring).
-        ``nu_c`` None: the largest over the map's nu_c. Returns {frequency, loss_factor, outside}."""
+        """Interpolated |f error| and |eta error| of beam1d's flexural mode ``mode`` and their bounds
+        (class docstring). ``nu_c`` None: the largest over the map's nu_c. Returns {frequency,
+        loss_factor, frequency_bound, loss_factor_bound, margin, outside}."""
         from scipy.interpolate import RegularGridInterpolator
 
         asked = {"h_c/L": h_ratio, "G_c/E_f": g_ratio, "nu_c": nu_c, "h_f/L": hf_ratio, "mode": mode}
@@ -169,17 +185,85 @@ class ValidityMap:
         xi = np.column_stack([c.ravel() for c in mesh])
         out = {}
         for key, table in (("frequency", self.frequency), ("loss_factor", self.loss_factor)):
-            logs = np.log10(np.maximum(np.abs(table[..., m - 1]), _FLOOR))
+            to, back = _READINGS[key]
+            logs = to(table[..., m - 1])
             logs = logs[tuple(slice(None) if j in keep else 0 for j in range(len(MAP_AXES)))]
-            values = 10 ** RegularGridInterpolator(coords, logs)(xi)
+            values = back(RegularGridInterpolator(coords, logs)(xi))
             out[key] = float(values.max())
+            out[key + "_bound"] = self.margin[key] * out[key]
+        # beam1d's eta lies between 0 and the exact eta wherever the map was measured: |error| <= 1
+        out["loss_factor_bound"] = min(out["loss_factor_bound"], max(out["loss_factor"], 1.0))
+        out["margin"] = dict(self.margin)
         out["outside"] = outside
         return out
 
 
-def load_map(path=MAP_FILE) -> ValidityMap:
-    """The committed validity map (``ValidityMap``); ValueError when missing or of another format."""
+def _log_missing(e):
+    """log10 x, x = |e|/(1 - |e|): for an eta error e = eta_1D/eta - 1 < 0, x = eta/eta_1D - 1, the
+    damping beam1d misses over the damping it has, which grows as a power of the thickness-stretch
+    group without the saturation of |e| at 1 (docs/plane2d.md)."""
+    a = np.minimum(np.maximum(np.abs(e), _FLOOR), 1.0 - 1e-9)
+    return np.log10(a / (1.0 - a))
+
+
+def _from_log_missing(y):
+    x = 10.0 ** np.asarray(y)
+    return x / (1.0 + x)
+
+
+# how each error is read between grid points: (to the interpolated variable, back)
+_READINGS = {"frequency": (lambda e: np.log10(np.maximum(np.abs(e), _FLOOR)), lambda y: 10.0 ** np.asarray(y)),
+             "loss_factor": (_log_missing, _from_log_missing)}
+
+
+MARGIN_FLOOR = 1e-3     # errors below it do not set the margin: the smallest eta_tolerance accepted
+
+
+def measured_margin(vmap: ValidityMap, rows: list[dict], floor: float = MARGIN_FLOOR) -> dict:
+    """{loss_factor, frequency}: the factor ``margin`` that lifts ``vmap``'s estimate to the
+    directly measured |error| at every (point, mode) of ``rows`` (held-out rows of
+    ``validity_holdout.json``) where that error is at least ``floor``: max(1, max |error| / estimate).
+    A bound on ``rows`` then holds for every tolerance >= ``floor``. Example:
+    ``measured_margin(load_map(holdout=None), holdout_rows("seed1"))["loss_factor"]``."""
+    worst = {"loss_factor": 1.0, "frequency": 1.0}
+    for row in rows:
+        point = [row[n] for n in MAP_AXES]
+        if not all(vmap.axes[n][0] <= row[n] <= vmap.axes[n][-1] for n in MAP_AXES):
+            continue
+        for n in range(1, vmap.n_modes + 1):
+            e = vmap.expected(*point, mode=n)
+            for key in worst:
+                direct = abs(row[key + "_error"][n - 1])
+                if direct >= floor:
+                    worst[key] = max(worst[key], direct / e[key])
+    return worst
+
+
+def holdout_rows(name: str | None = None, path=HOLDOUT_FILE) -> list[dict]:
+    """The rows of held-out set ``name`` ("seed1", "seed2"; None: all) of ``validity_holdout.json``."""
+    data = json.loads(Path(path).read_text())
+    if data.get("format") != HOLDOUT_FORMAT or data.get("settings") != MAP_SETTINGS:
+        raise ValueError(f"{path}: not a {HOLDOUT_FORMAT!r} file of the map's settings; regenerate it with "
+                         "python benchmarks/validity_beam1d.py --holdout")
+    return [r for key, rows in data["sets"].items() if name in (None, key) for r in rows["rows"]]
+
+
+def load_map(path=MAP_FILE, holdout=HOLDOUT_FILE) -> ValidityMap:
+    """The committed validity map (``ValidityMap``) with its ``margin`` measured on every held-out
+    point of ``holdout`` (None: margin 1, the bare interpolation); ValueError when missing or of
+    another format. Read once per (path, holdout, their modification times)."""
     path = Path(path)
+    stamp = tuple(Path(p).stat().st_mtime_ns if p is not None and Path(p).is_file() else None for p in (path, holdout))
+    return _load_map(path, None if holdout is None else Path(holdout), stamp)
+
+
+@functools.lru_cache(maxsize=8)
+def _load_map(path: Path, holdout: Path | None, stamp: tuple) -> ValidityMap:
     if not path.is_file():
         raise ValueError(f"{path}: no validity map; generate it with python benchmarks/validity_beam1d.py")
-    return ValidityMap.from_dict(json.loads(path.read_text()))
+    vmap = ValidityMap.from_dict(json.loads(path.read_text()))
+    if holdout is None:
+        return vmap
+    if not Path(holdout).is_file():
+        raise ValueError(f"{holdout}: no held-out points; generate them with python benchmarks/validity_beam1d.py --holdout")
+    return dataclasses.replace(vmap, margin=measured_margin(vmap, holdout_rows(path=holdout)))

@@ -15,38 +15,44 @@ from beamdamp.plane2d.validity import MAP_AXES, MAP_FILE, MAP_FORMAT, MAP_SETTIN
 
 
 def synthetic_map(settings=MAP_SETTINGS):
-    """A map whose log10|error| is linear in (log h, log g, nu, log hf) and in the mode number:
-    the interpolation must reproduce it exactly between grid points."""
+    """A map whose log10 |f error| and log10 x of the eta error (x = |error|/(1 - |error|), the
+    damping beam1d misses over what it has) are linear in (log h, log g, nu, log hf) and in the
+    mode number: the interpolation must reproduce them exactly between grid points."""
     axes = {"h_c/L": [0.01, 0.1], "G_c/E_f": [1e-6, 1e-5, 1e-4], "nu_c": [0.3, 0.49], "h_f/L": [0.0025, 0.01]}
 
     def log_err(h, g, nu, hf, n):
         return -1 + 1.5 * np.log10(h / 0.1) - 1.2 * np.log10(g / 1e-6) - 2 * (nu - 0.3) + 0.5 * np.log10(hf / 0.01) + 0.3 * n
 
+    def eta_err(*p):
+        x = 10 ** log_err(*p)
+        return x / (1 + x)
+
     rows = [{"h_c/L": h, "G_c/E_f": g, "nu_c": nu, "h_f/L": hf,
              "frequency_error": [0.1 * 10 ** log_err(h, g, nu, hf, n) for n in range(1, 5)],
-             "loss_factor_error": [-(10 ** log_err(h, g, nu, hf, n)) for n in range(1, 5)]}
+             "loss_factor_error": [-eta_err(h, g, nu, hf, n) for n in range(1, 5)]}
             for h, g, nu, hf in itertools.product(*axes.values())]
     data = {"format": MAP_FORMAT, "provenance": {"runs": []}, "settings": settings, "axes": axes, "rows": rows}
-    return ValidityMap.from_dict(data), log_err
+    return ValidityMap.from_dict(data), log_err, eta_err
 
 
 def test_interpolation_is_exact_for_a_log_linear_map():
-    vmap, log_err = synthetic_map()
+    vmap, log_err, eta_err = synthetic_map()
     e = vmap.expected(0.03, 3e-6, 0.4, 0.005, mode=3)
-    assert e["loss_factor"] == pytest.approx(10 ** log_err(0.03, 3e-6, 0.4, 0.005, 3), rel=1e-12)
+    assert e["loss_factor"] == pytest.approx(eta_err(0.03, 3e-6, 0.4, 0.005, 3), rel=1e-12)
+    assert e["loss_factor_bound"] == e["loss_factor"]          # a map without held-out points: margin 1
     assert e["frequency"] == pytest.approx(0.1 * 10 ** log_err(0.03, 3e-6, 0.4, 0.005, 3), rel=1e-12)
     assert e["outside"] == []
     # nu_c not given: the largest over the map's nu_c (here nu = 0.3)
     assert vmap.expected(0.03, 3e-6, None, 0.005, 3)["loss_factor"] == pytest.approx(
-        10 ** log_err(0.03, 3e-6, 0.3, 0.005, 3), rel=1e-12)
+        eta_err(0.03, 3e-6, 0.3, 0.005, 3), rel=1e-12)
     # outside: the nearest grid value, and which parameter is out
     out = vmap.expected(0.3, 3e-6, 0.4, 0.005, mode=6)
-    assert out["loss_factor"] == pytest.approx(10 ** log_err(0.1, 3e-6, 0.4, 0.005, 4), rel=1e-12)
+    assert out["loss_factor"] == pytest.approx(eta_err(0.1, 3e-6, 0.4, 0.005, 4), rel=1e-12)
     assert any("h_c/L" in o for o in out["outside"]) and any("mode 6" in o for o in out["outside"])
 
 
 def test_a_map_with_missing_points_is_refused():
-    vmap, _ = synthetic_map()
+    vmap, _, _ = synthetic_map()
     data = {"format": MAP_FORMAT, "settings": MAP_SETTINGS, "axes": {k: list(v) for k, v in vmap.axes.items()},
             "rows": []}
     with pytest.raises(ValueError, match="missing"):
@@ -67,7 +73,7 @@ def test_committed_map_regenerates(point):
     assert runs and all(len(r["commit"]) == 40 and r["command"].startswith("python benchmarks/validity_beam1d.py")
                         for r in runs)
     assert data["settings"] == MAP_SETTINGS
-    assert data["axes"]["h_f/L"] == [0.0025, 0.005, 0.01]
+    assert data["axes"]["h_f/L"] == [0.0025, 0.0035, 0.005, 0.007, 0.01]
     row = next(r for r in data["rows"] if all(np.isclose(r[k], v) for k, v in point.items()))
     err = map_point(*(point[k] for k in MAP_AXES))
     assert err.frequency == pytest.approx(row["frequency_error"], abs=1e-9)
@@ -88,10 +94,10 @@ def choice_of(data: dict):
 
 
 def test_auto_picks_plane2d_for_the_thick_soft_core():
-    """The issue's thick soft core (h_c/L = 0.1, G_c/E_f = 2.9e-6), 3 modes: the map expects beam1d's
-    eta of flexural mode 3 ~ 30 % off (directly measured: 33.7 %, docs/plane2d.md), > 2 %: plane2d;
-    summary.json model.kind "plane2d", the choice, reason and expected error in the summary and
-    the printout."""
+    """The issue's thick soft core (h_c/L = 0.1, G_c/E_f = 2.9e-6), 3 modes: the map reads beam1d's
+    eta of flexural mode 3 ~ 33 % off (directly measured: 33.7 %, docs/plane2d.md) and bounds it
+    by the margin times that, > 2 %: plane2d; summary.json model.kind "plane2d", the choice,
+    reason, the reading and the bound in the summary and the printout."""
     data = auto_scene()
     data["analysis"]["modes"] = 3
     summary = beamdamp.run(data)
@@ -99,8 +105,10 @@ def test_auto_picks_plane2d_for_the_thick_soft_core():
     choice = summary["fidelity"]["model_choice"]
     expected = load_map().expected(0.1, 0.2e6 / 70e9, 0.45, 0.005, mode=3)
     assert choice["choice"] == "plane2d" and choice["eta_tolerance"] == 0.02
-    assert choice["expected_error"]["loss_factor"] == pytest.approx(expected["loss_factor"], rel=1e-12)
-    assert 0.2 < choice["expected_error"]["loss_factor"] < 0.45          # the direct value: 0.337
+    assert choice["expected_error"]["loss_factor"] == pytest.approx(expected["loss_factor_bound"], rel=1e-12)
+    assert choice["expected_error"]["estimate"]["loss_factor"] == pytest.approx(expected["loss_factor"], rel=1e-12)
+    assert 0.3 < expected["loss_factor"] < 0.337 < expected["loss_factor_bound"]     # the direct value: 0.337
+    assert choice["expected_error"]["margin"]["loss_factor"] == load_map().margin["loss_factor"] > 1
     assert "> eta_tolerance" in choice["reason"] and "validity map" in choice["expected_error"]["source"]
     lines = headline(summary)
     assert lines[1].startswith("model choice: plane2d (kind = auto)") and "flexural mode 3" in lines[1]
@@ -109,8 +117,9 @@ def test_auto_picks_plane2d_for_the_thick_soft_core():
 
 def test_auto_keeps_beam1d_where_the_map_allows_it():
     """A thin core (0.5 mm, G = 1 MPa): beam1d, its expected error stated; and the thick core's
-    first two modes: the map expects 4.4 % at mode 2 (directly measured: 4.5 %, docs/plane2d.md), so
-    plane2d at the default 2 % and beam1d with eta_tolerance = 0.05."""
+    first two modes: the map reads 4.3 % at mode 2 (directly measured: 4.5 %, docs/plane2d.md) and
+    bounds it by margin x 4.3 % (9.2 %), so plane2d at the default 2 % and at 5 %, beam1d with
+    eta_tolerance = 0.1."""
     data = auto_scene()
     data["layers"]["core"]["thickness"] = 0.5e-3
     data["materials"]["foam"]["G"] = 1e6
@@ -120,12 +129,14 @@ def test_auto_keeps_beam1d_where_the_map_allows_it():
     choice = summary["fidelity"]["model_choice"]
     assert choice["choice"] == "beam1d" and choice["expected_error"]["loss_factor"] < 0.02
     assert "<= eta_tolerance" in choice["reason"]
-    data = auto_scene(eta_tolerance=0.05)
+    data = auto_scene(eta_tolerance=0.1)
     data["analysis"]["modes"] = 2
     scene, record, warnings = choice_of(data)
-    assert scene.model["kind"] == "beam1d" and 0.035 < record["expected_error"]["loss_factor"] < 0.05
-    data["model"]["eta_tolerance"] = 0.02
-    assert choice_of(data)[0].model["kind"] == "plane2d"
+    err = record["expected_error"]
+    assert scene.model["kind"] == "beam1d" and 0.035 < err["estimate"]["loss_factor"] < 0.045 < err["loss_factor"] < 0.1
+    for tol in (0.02, 0.05):
+        data["model"]["eta_tolerance"] = tol
+        assert choice_of(data)[0].model["kind"] == "plane2d"
 
 
 def test_auto_outside_the_map_warns():
@@ -211,15 +222,76 @@ def test_simulate_prints_the_model_choice_once(tmp_path, capsys):
 
 def test_beam1d_past_its_kinematics_warns_and_a_thin_core_does_not():
     """``kind = "beam1d"`` (the default) on the issue's thick soft core: the summary warns that the
-    map expects beam1d's eta of flexural mode 3 ~30 % off (directly measured 33.7 %) and names
+    map bounds beam1d's eta error of flexural mode 3 by ~70 % (directly measured 33.7 %) and names
     plane2d; the thin core of the same scene gets no such warning (its expected error < 2 %)."""
     data = example_scene(model={"kind": "beam1d"})
     data["analysis"]["modes"] = 3
     summary = beamdamp.run(data)
     warned = [w for w in summary.get("warnings", []) if "past its kinematics" in w]
-    expected = load_map().expected(0.1, 0.2e6 / 70e9, 0.45, 0.005, mode=3)["loss_factor"]
+    expected = load_map().expected(0.1, 0.2e6 / 70e9, 0.45, 0.005, mode=3)["loss_factor_bound"]
     assert len(warned) == 1 and f"{expected:.1%}" in warned[0] and "plane2d" in warned[0]
     data["layers"]["core"]["thickness"] = 0.5e-3
     data["materials"]["foam"]["G"] = 1e6
     summary = beamdamp.run(data)
     assert not [w for w in summary.get("warnings", []) if "past its kinematics" in w]
+
+
+# ---------------------------------------------------------------- the bound, measured on held-out points
+def test_held_out_points_regenerate():
+    """The held-out file (benchmarks/validity_beam1d.py --holdout): random points of the map's
+    range that are not grid points, one of them recomputed (beam1d against the exact strip)."""
+    from beamdamp.plane2d.validity import HOLDOUT_FILE, holdout_rows
+
+    data = json.loads(HOLDOUT_FILE.read_text())
+    assert data["settings"] == MAP_SETTINGS and {s: len(v["rows"]) for s, v in data["sets"].items()} == \
+        {"seed1": 40, "seed2": 40}
+    axes = load_map().axes
+    rows = holdout_rows()
+    on_grid = [r for r in rows if all(np.isclose(axes[n], r[n], rtol=1e-6).any() for n in MAP_AXES)]
+    assert not on_grid
+    row = min(rows, key=lambda r: r["h_c/L"])          # the cheapest to recompute
+    err = map_point(*(row[k] for k in MAP_AXES))
+    assert err.loss_factor == pytest.approx(row["loss_factor_error"], abs=1e-9)
+
+
+def check_scene(row: dict, mode: int) -> dict:
+    """The example scene rebuilt as the map's sandwich at held-out ``row``, ``mode`` modes."""
+    s, L = MAP_SETTINGS, MAP_SETTINGS["length"]
+    data = auto_scene()
+    data["beam"]["length"] = L
+    for face in ("bottom", "top"):
+        data["layers"][face]["thickness"] = row["h_f/L"] * L
+    data["layers"]["core"]["thickness"] = row["h_c/L"] * L
+    data["materials"]["aluminium"].update(E=s["E_f"], nu=s["nu_f"], density=s["rho_f"])
+    data["materials"]["foam"].update(G=row["G_c/E_f"] * s["E_f"], eta=s["eta_c"], nu=row["nu_c"], density=s["rho_c"])
+    data["analysis"] = {"type": "modal", "modes": mode}
+    return data
+
+
+def test_auto_never_keeps_beam1d_where_its_error_exceeds_the_tolerance_on_held_out_points():
+    """The 80 held-out points (random, seeds 1 and 2; not grid points, and not used to choose how
+    the map is read): at every flexural mode 1-4 the stated bound (reading x margin) is not below
+    beam1d's directly measured |eta error| or |f error| where that is >= 0.1 % (the smallest
+    eta_tolerance), and ``kind = "auto"`` built from the scene (L, faces, core of the point) picks
+    plane2d wherever the direct eta error exceeds eta_tolerance (0.5 %, 2 %, 10 %). The bare
+    interpolation (margin 1) reads low at some of them (the reason for the margin)."""
+    from beamdamp.plane2d.validity import MARGIN_FLOOR, holdout_rows
+
+    vmap, bare = load_map(), load_map(holdout=None)
+    assert bare.margin == {"loss_factor": 1.0, "frequency": 1.0}
+    low = []
+    for row in holdout_rows():
+        point = [row[k] for k in MAP_AXES]
+        for n in range(1, 5):
+            e = vmap.expected(*point, mode=n)
+            for key in ("loss_factor", "frequency"):
+                direct = abs(row[key + "_error"][n - 1])
+                if direct >= MARGIN_FLOOR:
+                    assert e[key + "_bound"] >= direct, (row, n, key)
+                    low.append(bare.expected(*point, mode=n)[key] < direct)
+            direct = abs(row["loss_factor_error"][n - 1])
+            for tol in (0.005, 0.02, 0.1):
+                if direct > tol:
+                    scene, record, _ = choice_of({**check_scene(row, n), "model": {"kind": "auto", "eta_tolerance": tol}})
+                    assert scene.model["kind"] == "plane2d", (row, n, tol, record["reason"])
+    assert any(low) and vmap.margin["loss_factor"] > 1

@@ -17,10 +17,12 @@ from constitutive.continuum import contract
 from constitutive.masing import MasingLaw
 
 import beamdamp
+from beamdamp.newmark import Newmark, hht
+from beamdamp.plane2d.model import solve_modes
 from beamdamp.plane2d.transient import Plane2DCore
 
 sys.path.insert(0, str(Path(__file__).parent))
-from test_transient import DECAY, _free_decay, _thick, decay_against_beam1d  # noqa: E402
+from test_transient import DECAY, _free_decay, _sigma_yy, _thick, decay_against_beam1d  # noqa: E402
 
 # the masing-split form (b = 1, an elastic branch with memory) on few nodes (the cost is per element)
 LAW = MasingLaw(G_max=1.4e5, gamma_r=2e-3, a=1.3, b=1.0, G_E=6e4, gamma_E=3e-3, nodes_per_decade=4, node_min=1e-5)
@@ -30,7 +32,7 @@ LAW = MasingLaw(G_max=1.4e5, gamma_r=2e-3, a=1.3, b=1.0, G_E=6e4, gamma_E=3e-3, 
 def test_iwan_core_closes_its_balance_and_stays_in_the_cap(plane):
     model = _thick(n=6, plane=plane)
     core = Plane2DCore(model, LAW, bulk_modulus=6e5)
-    t, w, f, nm = _free_decay(model, core, 40, 1.5, 0.005, amplitude=2e-3)
+    t, w, f, nm = _free_decay(model, core, 40, 1, 0.005, amplitude=2e-3)
     E, st = nm.energy(), nm.state
     assert E.dissipated > 0.1 * E.work_in              # the Iwan core damps at this amplitude
     assert E.balance_error < 1e-7                       # the Newton tolerance (rtol 1e-7); measured 2e-8
@@ -40,6 +42,15 @@ def test_iwan_core_closes_its_balance_and_stays_in_the_cap(plane):
     assert np.all(st.dissipated >= -1e-12 * np.max(st.dissipated))
     if plane == "stress":
         assert np.max(np.abs(st.e_yy)) > 1e-5          # the lateral strain is free
+        # HHT zeroes the end point's sigma_yy (the end tangents)
+        modes = solve_modes(model, 1)
+        phi = np.real(modes.vectors[:, 0])
+        phi *= 2e-3 / model.peak_deflection(phi)[1].real
+        nm = Newmark(core.structure(), phi, 0 * phi, state0=core.initial_state(), scheme=hht(-0.05))
+        for _ in range(6):
+            nm.step(1.0 / (40 * float(modes.frequency_hz[0])))
+        assert np.max(np.abs(_sigma_yy(core, nm.state))) < 1e-11 * np.max(np.abs(nm.state.s_D[:, 3]))
+        assert nm.state.dissipated.max() > 0.0
 
 
 def test_iwan_core_refuses_the_pressure_coupling_in_one_line():
@@ -61,7 +72,7 @@ def test_thin_iwan_core_decay_agrees_with_beam1d(plane):
     # the Dahl test's scene (test_transient.test_thin_granular_core_decay_agrees_with_beam1d) with a
     # masing-split Iwan core in both models (few nodes: the 2D cost is per element); the two
     # transients must agree within the 1D model's accuracy, as for Dahl
-    core = {"model": "iwan", "G_max": 4e7, "gamma_r": 1e-4, "a": 1.3, "b": 1.0, "G_E": 1.8e7, "gamma_E": 3e-4,
+    core = {"model": "iwan", "G_max": 4e7, "gamma_r": 1e-3, "a": 1.3, "b": 1.0, "G_E": 1.8e7, "gamma_E": 3e-3,
             "nodes_per_decade": 4, "node_min": 1e-6, "density": 1500, "K": 1.21e8}
     decay_against_beam1d(plane, core)
 

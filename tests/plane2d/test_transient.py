@@ -301,9 +301,21 @@ def _sigma_yy(core, state):
     return core.K * tr + 2 * core.G_E * dev[:, 1] + state.s_D[:, 1]
 
 
-def test_plane_stress_granular_core_closes_its_balance_with_sigma_yy_zero():
+def hht_release(model, core, steps: int, steps_per_period: int, amplitude: float = 2e-3):
+    """The Newmark run (HHT, alpha = -0.05) of ``core`` released from the first mode scaled to
+    ``amplitude`` (m), after ``steps`` steps of 1/``steps_per_period`` of its period."""
     from beamdamp.newmark import hht
 
+    modes = solve_modes(model, 1)
+    phi = np.real(modes.vectors[:, 0])
+    phi *= amplitude / model.peak_deflection(phi)[1].real
+    nm = Newmark(core.structure(), phi, 0 * phi, state0=core.initial_state(), scheme=hht(-0.05))
+    for _ in range(steps):
+        nm.step(1.0 / (steps_per_period * float(modes.frequency_hz[0])))
+    return nm
+
+
+def test_plane_stress_granular_core_closes_its_balance_with_sigma_yy_zero():
     model = _thick(n=10, plane="stress")
     law = DahlLaw(G_E=6e4, G_D=1.4e5, mu_D=0.15, P=3e3)
     core = Plane2DCore(model, law, bulk_modulus=6e5)
@@ -316,13 +328,7 @@ def test_plane_stress_granular_core_closes_its_balance_with_sigma_yy_zero():
     assert np.max(np.abs(_sigma_yy(core, st))) < 1e-2 * tau     # measured 1.2e-3 after 2 periods
     # HHT zeroes the end's, here with the pressure coupling
     core = Plane2DCore(model, law, bulk_modulus=6e5, pressure_coupling=True)
-    modes = solve_modes(model, 1)
-    phi = np.real(modes.vectors[:, 0])
-    phi *= 2e-3 / model.peak_deflection(phi)[1].real
-    nm = Newmark(core.structure(), phi, 0 * phi, state0=core.initial_state(), scheme=hht(-0.05))
-    for _ in range(15):
-        nm.step(1.0 / (50 * float(modes.frequency_hz[0])))
-    st = nm.state
+    st = hht_release(model, core, 15, 50).state
     assert np.max(np.abs(_sigma_yy(core, st))) < 1e-11 * np.max(np.abs(core.G_E * st.gamma + st.s_D[:, 3]))
 
 

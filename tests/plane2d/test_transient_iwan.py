@@ -17,12 +17,11 @@ from constitutive.continuum import contract
 from constitutive.masing import MasingLaw
 
 import beamdamp
-from beamdamp.newmark import Newmark, hht
-from beamdamp.plane2d.model import solve_modes
 from beamdamp.plane2d.transient import Plane2DCore
 
 sys.path.insert(0, str(Path(__file__).parent))
-from test_transient import DECAY, _free_decay, _sigma_yy, _thick, decay_against_beam1d  # noqa: E402
+from test_transient import (DECAY, _free_decay, _sigma_yy, _thick, decay_against_beam1d,  # noqa: E402
+                            hht_release)
 
 # the masing-split form (b = 1, an elastic branch with memory) on few nodes (the cost is per element)
 LAW = MasingLaw(G_max=1.4e5, gamma_r=2e-3, a=1.3, b=1.0, G_E=6e4, gamma_E=3e-3, nodes_per_decade=4, node_min=1e-5)
@@ -43,12 +42,7 @@ def test_iwan_core_closes_its_balance_and_stays_in_the_cap(plane):
     if plane == "stress":
         assert np.max(np.abs(st.e_yy)) > 1e-5          # the lateral strain is free
         # HHT zeroes the end point's sigma_yy (the end tangents)
-        modes = solve_modes(model, 1)
-        phi = np.real(modes.vectors[:, 0])
-        phi *= 2e-3 / model.peak_deflection(phi)[1].real
-        nm = Newmark(core.structure(), phi, 0 * phi, state0=core.initial_state(), scheme=hht(-0.05))
-        for _ in range(6):
-            nm.step(1.0 / (40 * float(modes.frequency_hz[0])))
+        nm = hht_release(model, core, 6, 40)
         assert np.max(np.abs(_sigma_yy(core, nm.state))) < 1e-11 * np.max(np.abs(nm.state.s_D[:, 3]))
         assert nm.state.dissipated.max() > 0.0
 

@@ -117,8 +117,8 @@ def test_auto_picks_plane2d_for_the_thick_soft_core():
 
 def test_auto_keeps_beam1d_where_the_map_allows_it():
     """A thin core (0.5 mm, G = 1 MPa): beam1d, its expected error stated; and the thick core's
-    first two modes: the map reads 4.3 % at mode 2 (directly measured: 4.5 %, docs/plane2d.md) and
-    bounds it by margin x 4.3 % (9.2 %), so plane2d at the default 2 % and at 5 %, beam1d with
+    first two modes: the map reads 4.5 % at mode 2 (directly measured: 4.5 %, docs/plane2d.md) and
+    bounds it by margin x 4.5 % (9.5 %), so plane2d at the default 2 % and at 5 %, beam1d with
     eta_tolerance = 0.1."""
     data = auto_scene()
     data["layers"]["core"]["thickness"] = 0.5e-3
@@ -133,7 +133,7 @@ def test_auto_keeps_beam1d_where_the_map_allows_it():
     data["analysis"]["modes"] = 2
     scene, record, warnings = choice_of(data)
     err = record["expected_error"]
-    assert scene.model["kind"] == "beam1d" and 0.035 < err["estimate"]["loss_factor"] < 0.045 < err["loss_factor"] < 0.1
+    assert scene.model["kind"] == "beam1d" and 0.04 < err["estimate"]["loss_factor"] < 0.05 < err["loss_factor"] < 0.1
     for tol in (0.02, 0.05):
         data["model"]["eta_tolerance"] = tol
         assert choice_of(data)[0].model["kind"] == "plane2d"

@@ -8,18 +8,22 @@ apply to the 2D mesh. The cores:
 
 - **elastic** (``model = "elastic"``): f_int = K u, K = sum_j G_j K_j; the Newton matrix
   c_m M + c_k K is factorised once per (c_m, c_k) and kept.
-- **granular** (a Dahl law, n_D = 1, G_NL = 0): at each core quadrature point the
+- **granular** (a Dahl law, any n_D and G_NL): at each core quadrature point the
   continuum law of docs/theory-law.md, Sec. 12, with the tensor Dahl element
-  (``constitutive.continuum.dahl_tensor_increment``, exact over each straight increment):
+  (``constitutive.continuum.dahl_tensor_increment``, exact over each straight increment: the
+  exponential form for n_D = 1, the power form u1^(1 - n_D) = u0^(1 - n_D) - (1 - n_D) a of the 1D
+  law along the increment otherwise) and the cubic term as the potential psi_NL = G_NL (e:e)^2
+  (``constitutive.continuum.cubic_shear_increment``; G_NL gamma^3 in simple shear):
 
-      sigma = K tr(eps) I + 2 G_E e + s_D,   psi = K tr(eps)^2/2 + G_E e:e + s_D:s_D/(4 G_D)
+      sigma = K tr(eps) I + 2 G_E e + s_D + s_NL,
+      psi = K tr(eps)^2/2 + G_E e:e + s_D:s_D/(4 G_D) + G_NL (e:e)^2
 
   (stress increments about the prestressed state -P0 I, whose work is not booked; friction limit
   c = mu_D P0). In simple shear it is the 1D law exactly. The energy-consistent
-  scheme takes the exact mean stress over the step (linear parts at the mid-step strain, s_D,mean),
-  so du . f_mean = Delta psi + D at every point. The Newton matrix takes at each point the exact
-  derivative of that mean (bulk K, G_E, and the Dahl element's isotropic plus rank-one term;
-  not symmetric), assembled as B^T diag(w D_q) B; SuperLU with pivoting.
+  scheme takes the exact mean stress over the step (linear parts at the mid-step strain, s_D,mean,
+  s_NL,mean), so du . f_mean = Delta psi + D at every point. The Newton matrix takes at each point
+  the exact derivative of that mean (bulk K, G_E, and the 4 x 4 deviator tangents T of the Dahl
+  element and the cubic term; not symmetric), assembled as B^T diag(w D_q) B; SuperLU with pivoting.
 - **plane stress** (granular cores): e_yy is a local unknown per point, Newton on sigma_yy = 0 (the
   step's mean sigma_yy for the energy-consistent scheme, the end's for HHT), the Newton matrix the
   point tangent condensed on sigma_yy = 0.
@@ -35,14 +39,14 @@ apply to the 2D mesh. The cores:
   step; ``constitutive.continuum.dahl_tensor_increment_pressure`` integrates it in
   ``PRESSURE_SUBSTEPS`` substeps (the friction limit of each one's midpoint, as the 1D
   prescribed-pressure integration: the same numbers in simple shear), with the exact tangent of
-  that discrete map, including d s_D / d p1 (the Newton matrix gains -K (P^T W b_p) m^T). The
-  stress stays sigma = K tr eps I + 2 G_E e + s_D and psi as above: the pressure moves only the
+  that discrete map, including t_p = d s_D / d p1 (the Newton matrix gains -K (P^T W t_p) m^T). The
+  stress stays sigma = K tr eps I + 2 G_E e + s_D + s_NL and psi as above: the pressure moves only the
   friction limit, so D = s_D,mean : Delta e - Delta psi_D >= 0 and the balance closes as uncoupled.
   The least p each point reached is kept in the state (``p_min``); ``transient_summary`` reports it
   and warns where it reached 0 (unjammed: no friction limit there; finite answers).
 
 A viscoelastic core (G* = G(1 + i eta)) has no time-domain form in beam1d either: refused with the
-same line. Refused in one line as well: a Dahl law with ``n_D`` != 1 or ``G_NL`` != 0.
+same line.
 
 Example::
 
@@ -73,6 +77,7 @@ _W = np.array([1.0, 1.0, 1.0, 2.0])
 _P4 = np.array([[2 / 3, -1 / 3, -1 / 3, 0.0], [-1 / 3, 2 / 3, -1 / 3, 0.0], [-1 / 3, -1 / 3, 2 / 3, 0.0],
                 [0.0, 0.0, 0.0, 0.5]])
 _PWP4 = _P4.T @ (_W[:, None] * _P4)
+_PW4 = _P4.T * _W[None, :]
 _M4 = np.array([1.0, 1.0, 1.0, 0.0])
 _MM4 = np.outer(_M4, _M4)
 # plane stress: Newton on sigma_yy = 0 per point, to round-off of the point's stresses
@@ -84,6 +89,20 @@ PRESSURE_SUBSTEPS = 2
 # a Masing/Iwan law's parameters hold at the pressure they were calibrated at: nothing in it is mu_D p
 _IWAN_NO_COUPLING = ("model.pressure_coupling = true needs a core law with a friction limit mu_D p (a Dahl law): "
                      "a {} has none (its G_max, gamma_r hold at the calibrated pressure); set it to false")
+
+
+class _CoreStep(NamedTuple):
+    """A step's deviatoric stresses at the core points beyond 2 G_E e (Pa, (n_q, 4)): the Dahl
+    element's new state ``s_D1``, the end stress ``s1`` = s_D1 + s_NL(e1) and its exact mean over the
+    step ``s_mean`` (Dahl element plus cubic term), the Dahl ``dissipation`` (J/m^3), and the
+    tangents (T (n_q, 4, 4), t_p (n_q, 4) or None) of s1 and s_mean: d s = T d(de) + t_p d p1."""
+
+    s_D1: np.ndarray
+    s1: np.ndarray
+    s_mean: np.ndarray
+    dissipation: np.ndarray
+    end_tangent: tuple
+    mean_tangent: tuple
 
 
 class TensorState(NamedTuple):
@@ -115,7 +134,7 @@ class Plane2DCore:
     """The time-domain internal force of a ``Plane2D`` model and its core (module docstring).
 
     ``model``: ``beamdamp.plane2d.model.Plane2D``; ``law``: None or a linear-elastic law (the model's
-    own layers), a ``constitutive.DahlLaw`` (n_D = 1, G_NL = 0) or a ``constitutive.masing.MasingLaw``
+    own layers), a ``constitutive.DahlLaw`` (any n_D, G_NL) or a ``constitutive.masing.MasingLaw``
     with ``bulk_modulus`` K (Pa), either plane. ``timings``: seconds spent in point kernels, assembly (Newton matrix data),
     factorisations, solves and the sparse products (the benchmark's cost breakdown).
 
@@ -145,14 +164,13 @@ class Plane2DCore:
             self.K = float(bulk_modulus)
             # the law returns the whole deviatoric stress (elements and its elastic branch G_E(A))
             self.G_E, self.P0, self.pressure_coupling, self.substeps = 0.0, 0.0, False, 0
+            self.G_NL = 0.0
             self.c = float(law.backbone_discrete(law.gamma_r))     # a stress scale (plane stress's tolerance)
         elif self.granular:
-            if getattr(law, "n_D", 1.0) != 1.0 or getattr(law, "G_NL", 0.0) != 0.0:
-                raise ValueError(f"the core law's n_D = {law.n_D:g}, G_NL = {law.G_NL:g}: the plane2d transient's "
-                                 "tensor Dahl element needs n_D = 1 and G_NL = 0")
             self.K = float(bulk_modulus)
             self.G_E, self.G_D, self.c = float(law.G_E), float(law.G_D), float(law.threshold)
             self.P0, self.mu_D = float(law.P), float(law.mu_D)
+            self.n_D, self.G_NL = float(law.n_D), float(law.G_NL)
             self.pressure_coupling, self.substeps = bool(pressure_coupling), int(substeps)
         if self.granular:
             self.Kf = FastCSR(model.stiffness(G_core=0.0))
@@ -195,7 +213,7 @@ class Plane2DCore:
         g = float(state.gamma[point])
         if not self.granular:
             return g, self.G_core * g
-        return g, float(self.G_E * g + state.s_D[point, 3])
+        return g, float(self.G_E * g + self._shear_stress(state)[point, 3])
 
     def point_stresses(self, state: TensorState) -> dict[str, np.ndarray]:
         """sigma_xx, sigma_zz, tau_xz and the mean stress increment p - P0 = -(tr sigma)/3 (Pa) at
@@ -210,7 +228,7 @@ class Plane2DCore:
             syy = 0.0 if self.model.plane == "stress" else self._lam3() * tr
             return {"stress_xx": sxx, "stress_zz": szz, "stress_xz": G * state.gamma,
                     "mean_stress": -(sxx + syy + szz) / 3.0}
-        s = 2.0 * self.G_E * dev + state.s_D
+        s = 2.0 * self.G_E * dev + self._shear_stress(state, dev)
         return {"stress_xx": self.K * tr + s[:, 0], "stress_zz": self.K * tr + s[:, 2], "stress_xz": s[:, 3],
                 "mean_stress": -self.K * tr}
 
@@ -242,6 +260,17 @@ class Plane2DCore:
                             f"{self._nq} core points; {what}")
         return out, warnings
 
+    def _shear_stress(self, state: TensorState, dev: np.ndarray | None = None) -> np.ndarray:
+        """s_D + s_NL(e) (Pa, (n_q, 4)) of a committed granular state: the deviatoric stress beyond
+        2 G_E e (``constitutive.continuum.cubic_shear_stress`` for G_NL != 0)."""
+        from constitutive.continuum import cubic_shear_stress, deviator
+
+        if self.G_NL == 0.0:
+            return state.s_D
+        if dev is None:
+            dev = deviator(state.e_xx, state.e_yy, state.e_zz, state.gamma)[1]
+        return state.s_D + cubic_shear_stress(dev, self.G_NL)
+
     def _lam3(self) -> float:
         nu = self.model.layers[self.model.core].nu
         return 2.0 * self.G_core * nu / (1.0 - 2.0 * nu)
@@ -261,8 +290,10 @@ class Plane2DCore:
 
     def _point_step(self, state, tr0, dev0, exx, eyy, ezz, gam):
         """The law's step at every core point from the committed ``state`` to the strain (exx, eyy,
-        ezz, gam): (tr1, dev1, p1, step) with the increment of ``constitutive.continuum``."""
-        from constitutive.continuum import dahl_tensor_increment, dahl_tensor_increment_pressure, deviator
+        ezz, gam): (tr1, dev1, p1, ``_CoreStep``) with the increments of ``constitutive.continuum``
+        (the Dahl element, plus the cubic term for G_NL != 0)."""
+        from constitutive.continuum import (cubic_shear_increment, dahl_tensor_increment,
+                                            dahl_tensor_increment_pressure, deviator)
 
         tr1, dev1 = deviator(exx, eyy, ezz, gam)
         p1 = self.P0 - self.K * tr1
@@ -271,11 +302,18 @@ class Plane2DCore:
 
             return tr1, dev1, p1, tensor_increment(self.law, state.z, dev0, dev1 - dev0)
         if self.pressure_coupling:        # the friction limit mu_D p at p = P0 - K tr eps along the step
-            step = dahl_tensor_increment_pressure(state.s_D, dev1 - dev0, self.G_D, self.mu_D, self.P0 - self.K * tr0,
-                                                  p1, self.substeps)
+            d = dahl_tensor_increment_pressure(state.s_D, dev1 - dev0, self.G_D, self.mu_D, self.P0 - self.K * tr0,
+                                               p1, self.substeps, self.n_D)
+            end, mean = d.end_tangent, d.mean_tangent
         else:
-            step = dahl_tensor_increment(state.s_D, dev1 - dev0, self.G_D, self.c)
-        return tr1, dev1, p1, step
+            d = dahl_tensor_increment(state.s_D, dev1 - dev0, self.G_D, self.c, self.n_D)
+            end, mean = (d.end_tangent, None), (d.mean_tangent, None)
+        s1, s_mean = d.s1, d.s_mean
+        if self.G_NL != 0.0:
+            nl = cubic_shear_increment(dev0, dev1, self.G_NL)
+            s1, s_mean = s1 + nl.s1, s_mean + nl.s_mean
+            end, mean = (end[0] + nl.end_tangent, end[1]), (mean[0] + nl.mean_tangent, mean[1])
+        return tr1, dev1, p1, _CoreStep(d.s1, s1, s_mean, d.dissipation, end, mean)
 
     def _increment(self, u, state, mean: bool):
         """Point values of the straight increment from the committed ``state`` to ``u``. In plane
@@ -304,15 +342,15 @@ class Plane2DCore:
             eyy = eyy - scale * s_yy / D4[:, 1, 1]
         else:       # not reached: a NaN force, which the Newton loop answers by halving the step
             tr1, dev1, p1, step = self._point_step(state, tr0, dev0, exx, np.full_like(eyy, np.nan), ezz, gam)
-        trial = TensorState(gam, exx, ezz, step.s1, state.dissipated + step.dissipation, np.minimum(state.p_min, p1),
-                            eyy, step.z1 if self.iwan else state.z)
+        trial = TensorState(gam, exx, ezz, step.s1 if self.iwan else step.s_D1, state.dissipated + step.dissipation,
+                            np.minimum(state.p_min, p1), eyy, step.z1 if self.iwan else state.z)
         self.timings["point_kernels"] += time.perf_counter() - t0
         return Kfu, (tr0, dev0), (tr1, dev1), step, trial
 
-    def _core_force(self, tr, dev, s_D):
-        """B^T (w sigma) of the point stresses sigma = K tr I + 2 G_E dev + s_D."""
+    def _core_force(self, tr, dev, s):
+        """B^T (w sigma) of the point stresses sigma = K tr I + 2 G_E dev + s (s: the Dahl and cubic terms)."""
         t0 = time.perf_counter()
-        s = 2.0 * self.G_E * dev + s_D
+        s = 2.0 * self.G_E * dev + s
         vol = self.K * tr
         sig = np.concatenate([vol + s[:, 0], vol + s[:, 2], s[:, 3]]) * np.tile(self.w, 3)
         f = self._Bt @ sig
@@ -349,7 +387,7 @@ class Plane2DCore:
         free energy; the core's accumulated dissipation."""
         if not self.granular:
             return 0.5 * float(u @ (self.Kf @ u)), 0.0
-        from constitutive.continuum import contract, deviator
+        from constitutive.continuum import contract, cubic_shear_energy, deviator
 
         tr, dev = deviator(state.e_xx, state.e_yy, state.e_zz, state.gamma)
         if self.iwan:
@@ -359,25 +397,21 @@ class Plane2DCore:
         else:
             psi = (0.5 * self.K * tr ** 2 + self.G_E * contract(dev, dev)
                    + contract(state.s_D, state.s_D) / (4 * self.G_D))
+            if self.G_NL != 0.0:
+                psi = psi + cubic_shear_energy(dev, self.G_NL)
         return 0.5 * float(u @ (self.Kf @ u)) + float(self.w @ psi), float(self.w @ state.dissipated)
 
     def _point_tangents(self, tangent, G_el: float, scale: float) -> np.ndarray:
         """The point tangents D_q (n_q, 4, 4) in the engineering strains (eps_xx, eps_yy, eps_zz,
-        gamma) D = K m m^T + scale [(G_el + alpha) P^T W P + (P^T W b)(P^T q)^T - K (P^T W b_p) m^T],
-        from the deviator's tangent (alpha, b, q) of ``constitutive.continuum.TensorIncrement`` or
-        (alpha, b, q, b_p) of ``PressureIncrement`` (b_p: d s / d p1, p1 = P0 - K m . eps); m =
-        (1, 1, 1, 0), P the deviator map, W the tensor metric. The end (HHT): G_el = 2 G_E, scale 1;
-        the mean (energy-consistent, solver called with c_k = 1/2): G_el = G_E, scale 2. A full
-        deviator tangent T (n_q, 4, 4), d s = T d(de) (``constitutive.masing_tensor``), gives
-        D = K m m^T + scale [G_el P^T W P + P^T W T P]."""
-        if isinstance(tangent, np.ndarray):
-            T = (_W[:, None] * tangent) @ _P4
-            return self.K * _MM4 + scale * (G_el * _PWP4 + np.einsum("ji,qjk->qik", _P4, T))
-        alpha, b, q = tangent[:3]
-        D = self.K * _MM4 + scale * ((G_el + np.asarray(alpha))[:, None, None] * _PWP4
-                                     + ((b * _W) @ _P4)[:, :, None] * (q @ _P4)[:, None, :])
-        if len(tangent) == 4:
-            D -= (scale * self.K) * ((tangent[3] * _W) @ _P4)[:, :, None] * _M4[None, None, :]
+        gamma) D = K m m^T + scale [G_el P^T W P + P^T W T P - K (P^T W t_p) m^T], from the
+        deviator's tangent (T, t_p) of ``_CoreStep`` (T = d s / d(de), t_p = d s / d p1 or None, p1 =
+        P0 - K m . eps) or T alone (``constitutive.masing_tensor``); m = (1, 1, 1, 0), P the
+        deviator map, W the tensor metric. The end (HHT): G_el = 2 G_E, scale 1; the mean
+        (energy-consistent, solver called with c_k = 1/2): G_el = G_E, scale 2."""
+        T, t_p = (tangent, None) if isinstance(tangent, np.ndarray) else tangent
+        D = self.K * _MM4 + scale * (G_el * _PWP4 + _PW4 @ T @ _P4)
+        if t_p is not None:
+            D -= (scale * self.K) * ((t_p * _W) @ _P4)[:, :, None] * _M4[None, None, :]
         return D
 
     def _core_stiffness(self, tangent, G_el: float, scale: float) -> sp.csr_matrix:
@@ -432,8 +466,8 @@ class Plane2DCore:
                 T = np.broadcast_to(2.0 * self.law.G_T * np.eye(4), (self._nq, 4, 4)).copy()
                 K = K + self._core_stiffness(T, 0.0, 1.0)
             elif self.granular:
-                zero = np.zeros((self._nq, 4))
-                K = K + self._core_stiffness((np.full(self._nq, 2 * self.G_D), zero, zero), 2 * self.G_E, 1.0)
+                T = np.broadcast_to(2.0 * self.G_D * np.eye(4), (self._nq, 4, 4))
+                K = K + self._core_stiffness((T, None), 2 * self.G_E, 1.0)
             self._absK = FastCSR(abs(K))
         return _EPS * float(np.linalg.norm(self._absK @ np.abs(u)))
 
@@ -462,9 +496,6 @@ def plane2d_core(scene, model) -> Plane2DCore:
     name = f"materials.{scene.layers['core'].material}"
     if not hasattr(law, "kernel"):
         raise ValueError(f"{name}.model = {scene.core.model!r}: " + _NO_KERNEL.format(type(law).__name__))
-    if hasattr(law, "mu_D") and (getattr(law, "n_D", 1.0) != 1.0 or getattr(law, "G_NL", 0.0) != 0.0):
-        raise ValueError(f"{name}: n_D = {law.n_D:g}, G_NL = {law.G_NL:g}: the plane2d transient's tensor Dahl element "
-                         "needs n_D = 1 and G_NL = 0 (beam1d integrates the others)")
     coupled = bool(scene.model.get("pressure_coupling", False))
     if coupled and not hasattr(law, "mu_D"):
         raise ValueError(f"model.pressure_coupling = true needs a core law with a friction limit mu_D P (a Dahl law); "

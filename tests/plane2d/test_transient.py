@@ -125,10 +125,10 @@ def test_tensor_dahl_element_stays_within_its_von_mises_limit_and_dissipates():
         h = rng.normal(size=4) * 1e-10
         h[:3] -= h[:3].mean()
         plus, minus = dahl_tensor_increment(s, de + h, G_D, c), dahl_tensor_increment(s, de - h, G_D, c)
-        for k, (alpha, b, q) in ((1, dahl_tensor_increment(s, de, G_D, c).mean_tangent),
-                                 (0, dahl_tensor_increment(s, de, G_D, c).end_tangent)):
+        for k, T in ((1, dahl_tensor_increment(s, de, G_D, c).mean_tangent),
+                     (0, dahl_tensor_increment(s, de, G_D, c).end_tangent)):
             fd = 0.5 * (plus[k] - minus[k])
-            assert np.linalg.norm(fd - (alpha * h + b * (q @ h))) < 1e-7 * np.linalg.norm(fd)
+            assert np.linalg.norm(fd - T @ h) < 1e-7 * np.linalg.norm(fd)
         # the mean is the exact mean of the path: the midpoint rule on 64 sub-steps agrees
         sub, acc = s, np.zeros(4)
         for _ in range(64):
@@ -193,9 +193,9 @@ def test_pressure_dahl_tensor_element_tangents_and_its_constant_pressure_limit()
             hp = rng.normal() * 1e-3
             plus = dahl_tensor_increment_pressure(s, de + h, G_D, mu_D, p0, p1 + hp, m)
             minus = dahl_tensor_increment_pressure(s, de - h, G_D, mu_D, p0, p1 - hp, m)
-            for k, (alpha, b, q, b_p) in ((1, r.mean_tangent), (0, r.end_tangent)):
+            for k, (T, t_p) in ((1, r.mean_tangent), (0, r.end_tangent)):
                 fd = 0.5 * (plus[k] - minus[k])
-                assert np.linalg.norm(fd - (alpha * h + b * (q @ h) + b_p * hp)) < 1e-6 * np.linalg.norm(fd)
+                assert np.linalg.norm(fd - (T @ h + t_p * hp)) < 1e-6 * np.linalg.norm(fd)
         s = fixed.s1
 
 
@@ -377,14 +377,6 @@ def test_refusals_name_the_key():
                        model={"kind": "plane2d", "elements": 10, "layer_elements": [1, 2, 1]})
     with pytest.raises(ValueError, match="materials.foam.model = 'viscoelastic'.*no point kernel"):
         beamdamp.run(ve)
-    with open(DECAY, "rb") as handle:
-        gran = tomllib.load(handle)
-    gran["output"] = {"vtk": False, "plots": False}
-    gran["model"] = {"kind": "plane2d", "elements": 10, "layer_elements": [1, 2, 1], "pressure_coupling": True}
-    gran["materials"]["glass-beads"] = {"model": "dahl", "G_E": 18e6, "G_D": 39e6, "mu_D": 0.14, "P": 3e4, "n_D": 2.0,
-                                        "density": 1500, "K": 1.2e8}
-    with pytest.raises(ValueError, match="materials.glass-beads: n_D = 2, G_NL = 0"):
-        beamdamp.run(gran)
     el = example_scene(analysis={"type": "transient", "duration": 0.01,
                                  "excitation": {"kind": "initial-deflection", "amplitude": 1e-4}},
                        model={"kind": "plane2d", "elements": 10, "layer_elements": [1, 2, 1], "pressure_coupling": True})
@@ -393,16 +385,23 @@ def test_refusals_name_the_key():
         beamdamp.run(el)
 
 
+# a Dahl core with n_D = 2 and a cubic term (G_NL gamma^3 ~ 10 % of the stress at the clamp): the
+# power-law tensor element and the cubic potential against the 1D kernels, the same tolerances
+_DAHL_N2_CUBIC = {"model": "dahl", "G_E": 18.1e6, "G_D": 39.4e6, "mu_D": 0.14, "P": 3e4, "n_D": 2.0, "G_NL": 2e14,
+                  "density": 1500, "K": 1.21e8}
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize("plane", ["strain", "stress"])
-def test_thin_granular_core_decay_agrees_with_beam1d(plane):
+@pytest.mark.parametrize("plane, core", [("strain", None), ("stress", None), ("strain", _DAHL_N2_CUBIC)],
+                         ids=["strain", "stress", "strain-n_D-2-G_NL"])
+def test_thin_granular_core_decay_agrees_with_beam1d(plane, core):
     # plane stress (the local sigma_yy = 0 iteration) measured: eta -1.0, -0.24, +0.04 % against
     # beam1d, +0.05, +0.05, +0.01 % against plane strain (faces nu = 0, thin core: nu-effects small)
     # the example cantilever (h_c/L = 0.033) with faces nu = 0, plane strain, 30 elements, 100 steps per
     # period (benchmarks/bench_plane2d_transient.py's settings): free decay from 1 mm at the tip; the equivalent-linear 2D and 1D models agree within 0.25-1.8 % in eta there, the 1D
     # equivalent-linear model is 0.4-12 % from its transient (docs/granular-core.md): the two
     # transients must agree within the first, measured -1.1 % .. 0 % (bench_plane2d_transient.py)
-    decay_against_beam1d(plane)
+    decay_against_beam1d(plane, core)
 
 
 def decay_against_beam1d(plane: str, core: dict | None = None) -> dict:

@@ -385,8 +385,9 @@ def test_refusals_name_the_key():
         beamdamp.run(el)
 
 
-# a Dahl core with n_D = 2 and a cubic term (G_NL gamma^3 ~ 10 % of the stress at the clamp): the
-# power-law tensor element and the cubic potential against the 1D kernels, the same tolerances
+# a Dahl core with n_D = 2 and a cubic term (G_NL gamma^3 = 0.2 kPa at gamma = 1e-4 against G_E gamma =
+# 1.8 kPa): the power-law tensor element and the cubic potential against the 1D kernels, the same
+# tolerances; measured amplitude -0.02 .. +0.09 %, f +0.24 .. +0.29 %, eta -1.3 .. +0.1 %, balance 1.5e-11
 _DAHL_N2_CUBIC = {"model": "dahl", "G_E": 18.1e6, "G_D": 39.4e6, "mu_D": 0.14, "P": 3e4, "n_D": 2.0, "G_NL": 2e14,
                   "density": 1500, "K": 1.21e8}
 

@@ -309,6 +309,43 @@ def case_inputs(spec: dict, case: dict, packing: str, phi: float):
     return ShearInputs(**fields)
 
 
+def estimate_campaign(spec: dict, workers: int) -> dict:
+    """Steps and time of a whole campaign before it runs: :func:`dem.protocol.estimate_cost` of every
+    preparation (servo or compression, relaxation, the by-product cycle) and every case (noise cycle
+    and cycles from the prepared state, the box at :func:`dem.protocol.estimate_phi` under pressure).
+    ``cpu_s`` is their sum; ``wall_s`` on ``workers`` single-threaded workers the larger of cpu_s /
+    workers and the longest chain (a preparation and its longest case: the cases wait for it).
+
+    >>> est = estimate_campaign(normalize_spec({"format": "beamdamp-grains/1", "campaign": {"n": 64, "seeds": 1}}), 2)
+    >>> est["preparations"], est["cases"], est["wall_s"] >= est["cpu_s"] / 2
+    (1, 4, True)
+    """
+    from dem.protocol import estimate_cost, estimate_phi
+
+    g, c = spec["grains"], spec["campaign"]
+    n, r, dr = c["n"], g["radius"], g["polydispersity"]
+    volume = n * 4.0 / 3.0 * math.pi * r**3 * (1.0 + dr * dr)
+    pressure = state_mode(spec) == "pressure"
+    steps = cpu = chain = 0.0
+    preparations = cases = 0
+    for state in state_values(spec):
+        for seed in range(c["seeds"]):
+            inp = preparation_inputs(spec, state, seed)
+            prep = estimate_cost(inp, r * (1.0 - dr), r, n, (volume / inp.phi_initial) ** (1.0 / 3.0))
+            phi = estimate_phi(n, r, dr) if pressure else state
+            longest = 0.0
+            for gamma_m in c["gamma_m"]:
+                case = {"gamma_m": gamma_m, "seed": seed, "pressure": state if pressure else None}
+                est = estimate_cost(case_inputs(spec, case, "prepared.npz", phi), r * (1.0 - dr), r, n,
+                                    (volume / phi) ** (1.0 / 3.0))
+                steps, cpu, cases = steps + est["total_steps"], cpu + est["wall_s"], cases + 1
+                longest = max(longest, est["wall_s"])
+            steps, cpu, preparations = steps + prep["total_steps"], cpu + prep["wall_s"], preparations + 1
+            chain = max(chain, prep["wall_s"] + longest)
+    return {"preparations": preparations, "cases": cases, "total_steps": int(steps), "cpu_s": cpu,
+            "wall_s": max(cpu / max(int(workers), 1), chain), "workers": int(workers)}
+
+
 # ---------------------------------------------------------------------------------------------
 # the tasks (run on dask workers; plain functions of picklable arguments)
 

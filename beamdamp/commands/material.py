@@ -170,11 +170,18 @@ def fit_handler(args) -> int:
 
 
 def from_grains_handler(args) -> int:
-    from dem.campaign import fit_material, read_spec, run_campaign, summary_text
+    import os
+
+    from dem.campaign import estimate_campaign, fit_material, read_spec, run_campaign, summary_text
 
     spec = read_spec(args.spec)
     tty = sys.stderr.isatty()
     log = (lambda *a, **k: None) if args.quiet else (lambda line: print(line, flush=True))
+    workers = None if args.scheduler else (args.workers or os.cpu_count() or 1)
+    est = estimate_campaign(spec, workers or 1)
+    log(f"estimate: {est['preparations']} preparations and {est['cases']} cases, {est['total_steps']:.3g} steps, "
+        f"~{est['cpu_s'] / 60:.1f} CPU-min" + (f", ~{est['wall_s'] / 60:.1f} min on {workers} workers" if workers else "")
+        + " (compilation not counted; --resume skips what is done)")
     try:
         campaign = run_campaign(spec, args.output, scheduler=args.scheduler, workers=args.workers,
                                 resume=args.resume, progress=tty and not args.quiet, log=log)

@@ -360,3 +360,20 @@ def test_unreachable_scheduler_fails_within_10_s(tmp_path, capsys):
     err = capsys.readouterr().err.strip()
     assert code == 2 and len(err.splitlines()) == 1 and "tcp://127.0.0.1:9" in err
     assert not (tmp_path / "out").exists()
+
+
+def test_cost_estimate_printed_and_within_its_factor(tiny):
+    """The command prints the campaign's estimate before it starts (dem.campaign.estimate_campaign:
+    dem.protocol.estimate_cost of every preparation and case); its steps are within 2x of the steps
+    the tiny campaign took (the preparation's, and each case's beyond the preparation it continues)."""
+    from dem.campaign import estimate_campaign
+
+    spec_path, outdir, out = tiny
+    assert "estimate: 1 preparations and 2 cases" in out and "CPU-min" in out and "on 2 workers" in out
+    campaign = _campaign(outdir)
+    (prep,) = {c["preparation"] for c in campaign["cases"]}
+    prepared = _run(outdir / prep)["performance"]["total_steps"]
+    measured = prepared + sum(_run(outdir / c["folder"])["performance"]["total_steps"] - prepared
+                              for c in campaign["cases"])
+    est = estimate_campaign(read_spec(spec_path), 2)
+    assert 0.5 < est["total_steps"] / measured < 2.0

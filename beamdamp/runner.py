@@ -20,6 +20,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from threadpoolctl import threadpool_limits
+
 from beamdamp.materials import describe_law
 from beamdamp.model import BeamModel
 from beamdamp.output.manifest import files_in, read_manifest, remove_listed, write_manifest
@@ -86,7 +88,11 @@ def run(scene: Scene | dict | str | Path, outdir: str | Path | None = None, forc
     owned = set(read_manifest(outdir) or []) if resume else set()
     before = files_in(outdir) - owned
     try:
-        return _run(scene, outdir, log)
+        # one BLAS thread: SuperLU hands BLAS small dense supernodal blocks, where OpenBLAS's
+        # threads only add their hand-over (the plane2d FRF's complex LU, 6800 dofs: 4.7 s on its
+        # default 2 threads, 0.15 s on one, near-idle 2-core machine; docs/design.md)
+        with threadpool_limits(limits=1, user_api="blas"):
+            return _run(scene, outdir, log)
     finally:
         written = owned | (files_in(outdir) - before)
         if written:

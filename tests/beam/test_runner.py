@@ -172,3 +172,24 @@ def test_write_vtu_carries_extra_fields(tmp_path):
     assert np.all(mesh.point_data["temperature"] == 1) and "displacement" in mesh.point_data
     with pytest.raises(ValueError, match="cell data 'bad'"):
         write_vtu(tmp_path / "b.vtu", beam, u, cell_data={"bad": np.ones(3)})
+
+
+def test_a_run_holds_blas_to_one_thread(monkeypatch, tmp_path):
+    """SuperLU's small dense blocks run 30x slower on OpenBLAS's threads (docs/design.md): inside a
+    run BLAS has one thread whatever the caller set."""
+    from threadpoolctl import threadpool_info, threadpool_limits
+
+    import beamdamp.runner as runner
+
+    seen = []
+
+    def record(scene, outdir, log):
+        seen.extend(p["num_threads"] for p in threadpool_info() if p["user_api"] == "blas")
+        return {}
+
+    monkeypatch.setattr(runner, "_run", record)
+    with threadpool_limits(limits=2, user_api="blas"):
+        outside = [p["num_threads"] for p in threadpool_info() if p["user_api"] == "blas"]
+        beamdamp.run(EXAMPLES / "ss_benchmark.toml", tmp_path / "out")
+    assert seen and set(seen) == {1}
+    assert max(outside) == 2   # the limit above took effect, so the test can fail

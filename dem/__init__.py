@@ -10,6 +10,16 @@ import os
 # value already in the environment wins (OMP_WAIT_POLICY=ACTIVE for a dedicated machine).
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
+# numba runs parallel kernels on the first threading layer it can load from THREADING_LAYER_PRIORITY
+# (its default: TBB, OpenMP, work queue). TBB's workers spin between the step's two parallel
+# regions: on the idle 2-core machine two threads at N = 8000 gave 1.08-1.12x serial on TBB and
+# 1.35-1.44x on OpenMP with passive waiting (docs/dem-engine.md). So OpenMP comes first unless the
+# environment chooses a layer or an order; numba takes the next layer where OpenMP cannot load.
+if not {"NUMBA_THREADING_LAYER", "NUMBA_THREADING_LAYER_PRIORITY"} & set(os.environ):
+    import numba
+
+    numba.config.THREADING_LAYER_PRIORITY = ["omp", "tbb", "workqueue"]
+
 from dem.bodies import Material, Particles, Walls, effective_moduli
 from dem.simulation import Simulation, rayleigh_dt_factor
 from dem.vtk import SnapshotSeries, write_snapshot

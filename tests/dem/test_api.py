@@ -153,6 +153,29 @@ def test_openmp_threads_sleep_at_joins_unless_told(given):
     assert out.stdout.strip() == (given or "PASSIVE")
 
 
+@pytest.mark.parametrize("given", [None, "workqueue omp tbb"])
+def test_parallel_kernels_run_on_openmp_unless_told(given):
+    """import dem puts numba's OpenMP layer first (TBB's spinning workers cost two threads a quarter
+    of their speed-up, docs/dem-engine.md); an order already in the environment is kept."""
+    import os
+    import subprocess
+    import sys
+
+    env = {k: v for k, v in os.environ.items() if not k.startswith("NUMBA_THREADING_LAYER")}
+    if given is not None:
+        env["NUMBA_THREADING_LAYER_PRIORITY"] = given
+    code = ("import numpy as np, numba, dem\n"
+            "@numba.njit(parallel=True)\n"
+            "def total(a):\n"
+            "    s = 0.0\n"
+            "    for i in numba.prange(a.size):\n"
+            "        s += a[i]\n"
+            "    return s\n"
+            "total(np.ones(4)); print(numba.threading_layer())")
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == ("omp" if given is None else "workqueue")
+
+
 def test_chunk_rows_balance_pairs():
     from dem.kernels import chunk_rows
 

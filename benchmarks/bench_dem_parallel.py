@@ -3,6 +3,7 @@
     python benchmarks/bench_dem_parallel.py --n 8000 --steps 300 --rounds 5
     python benchmarks/bench_dem_parallel.py --n 8000 --json /tmp/bench_parallel.json
     python benchmarks/bench_dem_parallel.py --n 8000 --ceiling --rounds 5   # what two cores can give
+    python benchmarks/bench_dem_parallel.py --n 8000 --paired --rounds 40 --steps 100   # both at once
 
 Three simulations of the same packing (bench_dem.make_packing, sheared as in
 compare_liggghts.start_shear): `parallel=False`, and `parallel=True` run on 1 and on `--threads`
@@ -29,6 +30,14 @@ ceiling = t_alone (1/t_A + 1/t_B): the throughput of two independent serial runs
 the two-thread speed-up a perfectly parallel step could reach here (shared caches, memory
 bandwidth and the host's scheduling of the two virtual CPUs included; 2.0 on two free physical
 cores). The parallel step's two-thread ratio is to be read against it, not against 2.
+
+`--paired` measures the two-thread speed-up and the ceiling in the same iterations, for a host whose
+speed drifts from minute to minute (a ceiling and a speed-up taken minutes apart differed by more
+than the gap between them): a second process runs the serial step without pause and is stopped
+(SIGSTOP) or let run (SIGCONT); each iteration times `--steps` serial steps with it stopped
+(t_alone), the two-thread parallel step with it stopped (t_2), and serial steps beside it
+(t_beside). Per iteration: ceiling 2 t_alone / t_beside, speed-up t_alone / t_2, and their ratio
+(the share of the ceiling the threads reach); medians and quartiles over `--rounds` iterations.
 """
 
 from __future__ import annotations
@@ -294,6 +303,69 @@ def ceiling(packing: Path, steps: int, rounds: int) -> dict:
                 ceiling_max=max(c))
 
 
+_BUSY = """
+import sys
+from pathlib import Path
+sys.path.insert(0, sys.argv[1])
+import dem, compare_liggghts
+sim = dem.Simulation.load_checkpoint(Path(sys.argv[2]))
+compare_liggghts.start_shear(sim, compare_liggghts.shear_omega(sim))
+sim.run(5)
+print("ready", flush=True)
+while True:
+    sim.run(20)
+"""
+
+
+def paired(packing: Path, steps: int, iterations: int, threads: int) -> dict:
+    """Ceiling and two-thread speed-up in the same iterations (see --paired)."""
+    import signal
+    import subprocess
+
+    import numba
+
+    import dem
+
+    if not hasattr(signal, "SIGSTOP"):
+        raise SystemExit("--paired needs SIGSTOP/SIGCONT (POSIX)")
+    busy = subprocess.Popen([sys.executable, "-c", _BUSY, str(Path(__file__).parent), str(packing)],
+                            stdout=subprocess.PIPE, text=True)
+    try:
+        busy.stdout.readline()
+        sims = {}
+        for par in (False, True):
+            numba.set_num_threads(threads if par else 1)
+            sims[par] = dem.Simulation.load_checkpoint(packing, parallel=par)
+            compare_liggghts.start_shear(sims[par], compare_liggghts.shear_omega(sims[par]))
+            sims[par].run(20)
+
+        def timed(par):
+            numba.set_num_threads(threads if par else 1)
+            t0 = time.perf_counter()
+            sims[par].run(steps)
+            return time.perf_counter() - t0
+
+        rows = []
+        for k in range(iterations):
+            busy.send_signal(signal.SIGSTOP)
+            time.sleep(0.005)
+            t_alone, t_2 = timed(False), timed(True)
+            busy.send_signal(signal.SIGCONT)
+            time.sleep(0.005)
+            rows.append(dict(t_alone=t_alone, t_2=t_2, t_beside=timed(False)))
+    finally:
+        busy.kill()
+        busy.wait()
+    out = dict(steps=steps, iterations=rows)
+    for name, values in (("ceiling", [2 * r["t_alone"] / r["t_beside"] for r in rows]),
+                         ("speedup", [r["t_alone"] / r["t_2"] for r in rows]),
+                         ("share_of_ceiling", [r["t_beside"] / (2 * r["t_2"]) for r in rows])):
+        q = statistics.quantiles(values, n=4) if len(values) > 1 else values * 3
+        out[name] = dict(median=statistics.median(values), q1=q[0], q3=q[-1])
+        print(f"  {name:17s} median {out[name]['median']:.3f} (quartiles {q[0]:.3f}-{q[-1]:.3f})", flush=True)
+    return out
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--n", type=int, nargs="+", default=[8000], help="particle counts (cubes)")
@@ -307,6 +379,8 @@ def main(argv=None):
     parser.add_argument("--json", type=Path, help="write the figures here (refuses to overwrite)")
     parser.add_argument("--ceiling", action="store_true",
                         help="measure the two-core ceiling (two serial processes) instead of the variants")
+    parser.add_argument("--paired", action="store_true",
+                        help="ceiling and two-thread speed-up in the same iterations (--rounds of --steps)")
     args = parser.parse_args(argv)
     if args.steps < 1 or args.rounds < 1 or args.threads < 1:
         raise SystemExit("--steps, --rounds, --threads must be >= 1")
@@ -321,6 +395,11 @@ def main(argv=None):
                   uptime_before=os.getloadavg(), cases=[])
     for n in args.n:
         packing = compare_liggghts.cached_packing(n, args.phi, args.cache)
+        if args.paired:
+            print(f"N = {n}: {args.rounds} iterations of {args.steps} steps: serial alone, {args.threads} threads, "
+                  f"serial beside a second serial process", flush=True)
+            report["cases"].append(paired(packing, args.steps, args.rounds, args.threads))
+            continue
         if args.ceiling:
             print(f"N = {n}: two-core ceiling, {args.rounds} rounds of {args.steps} serial steps", flush=True)
             res = ceiling(packing, args.steps, args.rounds)

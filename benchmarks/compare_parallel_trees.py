@@ -7,8 +7,10 @@
 
 Each pass runs, for every tree in turn, that tree's own benchmarks/bench_dem_parallel.py in its own
 process (PYTHONPATH = the tree, NUMBA_NUM_THREADS = 2, each threading layer of --layers in turn:
-omp (libgomp's default wait policy: spin, then sleep), omp-passive (OMP_WAIT_POLICY=PASSIVE:
-waiting threads sleep at once), workqueue, tbb; a Numba
+omp (what `import dem` chooses for libgomp), omp-passive (OMP_WAIT_POLICY=PASSIVE,
+GOMP_SPINCOUNT=0: waiting threads sleep at once), omp-spinK (PASSIVE with GOMP_SPINCOUNT=K: a
+waiting thread spins K pause instructions, then sleeps), omp-active (OMP_WAIT_POLICY=ACTIVE:
+waiting threads spin), workqueue, tbb; a Numba
 cache directory per tree under --numba-cache, so that no tree recompiles after its first pass):
 `--rounds` interleaved rounds of `--steps` shear steps at N = `--n` of the serial variant and
 of the parallel one on one and on two threads. The ratios that matter are per process and round
@@ -83,10 +85,23 @@ def _bench(tree: Path, layer: str, args, cache: Path) -> dict:
                    NUMBA_THREADING_LAYER=layer.split("-")[0], NUMBA_CACHE_DIR=str(cache))
         if layer == "omp-passive":
             env["OMP_WAIT_POLICY"] = "PASSIVE"
+            env["GOMP_SPINCOUNT"] = "0"
+        elif layer == "omp-active":
+            env["OMP_WAIT_POLICY"] = "ACTIVE"
+        elif layer.startswith("omp-spin"):
+            env["OMP_WAIT_POLICY"] = "PASSIVE"
+            env["GOMP_SPINCOUNT"] = layer[len("omp-spin"):]
         proc = subprocess.run(cmd, env=env, cwd=tree, capture_output=True, text=True)
         if proc.returncode != 0:
             raise SystemExit(f"{script} failed:\n{proc.stdout[-2000:]}\n{proc.stderr[-2000:]}")
         return json.loads(out.read_text())["cases"][0]
+
+
+def _layer(name: str) -> str:
+    if name in ("omp", "omp-passive", "omp-active", "workqueue", "tbb") or (name.startswith("omp-spin") and name[8:].isdigit()):
+        return name
+    raise argparse.ArgumentTypeError(f"{name!r}: omp, omp-passive, omp-active, omp-spinK (K an integer), workqueue "
+                                     "or tbb")
 
 
 def main(argv=None):
@@ -96,8 +111,9 @@ def main(argv=None):
     parser.add_argument("--rounds", type=int, default=3, help="rounds per process (default 3)")
     parser.add_argument("--steps", type=int, default=300, help="steps per round and variant (default 300)")
     parser.add_argument("--n", type=int, default=8000, help="particles (a cube, default 8000)")
-    parser.add_argument("--layers", nargs="+", default=["omp"], choices=["omp", "omp-passive", "workqueue", "tbb"],
-                        help="threading layers (default omp)")
+    parser.add_argument("--layers", nargs="+", default=["omp"], type=_layer,
+                        help="threading layers: omp, omp-passive, omp-active, omp-spinK, workqueue, tbb "
+                        "(default omp)")
     parser.add_argument("--competitor", action="store_true", help="run one busy Python process meanwhile")
     parser.add_argument("--competitor-nice", type=int, default=10, help="its niceness (default 10)")
     parser.add_argument("--numba-cache", type=Path, default=Path(tempfile.gettempdir()) / "beamdamp-tree-caches")

@@ -106,7 +106,13 @@ def register(subparsers) -> None:
                    "paper's; 0 with --pressure: a dense packing that keeps its pressure under constant-volume shear)")
     n.add_argument("--preparation-damping", type=float,
                    help="local damping while compressing and relaxing, never while shearing (default 0.2)")
-    n.add_argument("--parallel", action="store_true", default=None, help="use the engine's parallel kernels")
+    n.add_argument("--parallel", action="store_true", default=None,
+                   help="use the engine's parallel kernels on numba's threads (NUMBA_NUM_THREADS; results "
+                   "deterministic for a given thread count, equal to the serial step to round-off). Waiting threads "
+                   "sleep at each join, which keeps two threads at about serial speed beside other work; on two "
+                   "idle cores they gave 1.5-1.7x serial at N = 8000, and 1.8x with OMP_WAIT_POLICY=ACTIVE "
+                   "(spinning: only on a dedicated machine, it holds a core while idle and collapses beside "
+                   "other processes); docs/dem-engine.md")
     n.add_argument("--contact-conventions", choices=("default", "yade"),
                    help="contact law (default: default): default = the engine's Hertz-Mindlin law, whose shear "
                    "spring derives from a potential (F_t = k_t(delta) xi, energy-conserving when stuck), sphere-wall "

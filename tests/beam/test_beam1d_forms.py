@@ -95,6 +95,12 @@ def write(path: Path) -> None:
 
 REFERENCE = Path(__file__).parent / "data" / "beam1d_5b83a71.npz"
 RTOL = 1e-12
+#: round-off floor of the assembled matrices, relative to their largest entry: an entry assembled
+#: from larger terms that cancel (a bending dof's mass) keeps their round-off, ~1e-16 of the
+#: largest, which RTOL of its own small scale cannot hold (numpy 2.4.6 with scikit-fem 12.0.2 summed
+#: such entries in another order than the reference: 4e-19 on a mass entry of 3e-7 in a matrix of
+#: 6e-3)
+FLOOR = 1e-14
 
 
 def _order(keys):
@@ -115,17 +121,22 @@ def _matched(old, new):
 
 
 def _close_scaled(new, old, diagonal):
-    """|new - old|_ij <= RTOL sqrt(|d_i d_j|): relative to the scale of each pair of dofs (in K_faces
-    the bending entries are ~1e-4 of the stretching ones), d the diagonal of a positive reference."""
+    """|new - old|_ij <= RTOL sqrt(|d_i d_j|) (+ the round-off FLOOR): relative to the scale of each
+    pair of dofs (in K_faces the bending entries are ~1e-4 of the stretching ones), d the diagonal of
+    a positive reference."""
     s = np.sqrt(np.abs(np.outer(diagonal, diagonal)))
-    assert np.all(np.abs(new - old) <= RTOL * s)
+    assert np.all(np.abs(new - old) <= RTOL * s + FLOOR * np.abs(old).max(initial=0.0))
 
 
 def _close_rows(new, old):
-    """Row by row, relative to the row's largest entry (point and strain operators, vectors)."""
+    """Row by row, relative to the row's largest entry and to the operator's (point and strain
+    operators, vectors)."""
     new, old = np.atleast_2d(new), np.atleast_2d(old)
     scale = np.abs(old).max(axis=-1, keepdims=True)
-    assert np.all(np.abs(new - old) <= RTOL * scale)
+    # + RTOL of the operator's largest entry: a row that is small by cancellation (the field at 0.1 mm
+    # from a clamped end, 8e-6 beside entries of 0.74; a gamma row of 1e-12 beside rows of 1e3) keeps
+    # round-off of the large entries' size (2e-13 there with scikit-fem 12.0.2's probes)
+    assert np.all(np.abs(new - old) <= RTOL * (scale + np.abs(old).max(initial=0.0)))
 
 
 @pytest.fixture(scope="module")

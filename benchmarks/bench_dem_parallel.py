@@ -38,6 +38,8 @@ than the gap between them): a second process runs the serial step without pause 
 (t_alone), the two-thread parallel step with it stopped (t_2), and serial steps beside it
 (t_beside). Per iteration: ceiling 2 t_alone / t_beside, speed-up t_alone / t_2, and their ratio
 (the share of the ceiling the threads reach); medians and quartiles over `--rounds` iterations.
+With spinning waits (OMP_WAIT_POLICY=ACTIVE) the idle worker thread spins beside the serial runs,
+so the ceiling is not valid there (the speed-up is).
 """
 
 from __future__ import annotations
@@ -331,7 +333,8 @@ def paired(packing: Path, steps: int, iterations: int, threads: int) -> dict:
     busy = subprocess.Popen([sys.executable, "-c", _BUSY, str(Path(__file__).parent), str(packing)],
                             stdout=subprocess.PIPE, text=True)
     try:
-        busy.stdout.readline()
+        if busy.stdout.readline().strip() != "ready":
+            raise SystemExit("--paired: the second serial process did not start")
         sims = {}
         for par in (False, True):
             numba.set_num_threads(threads if par else 1)
@@ -346,7 +349,7 @@ def paired(packing: Path, steps: int, iterations: int, threads: int) -> dict:
             return time.perf_counter() - t0
 
         rows = []
-        for k in range(iterations):
+        for _ in range(iterations):
             busy.send_signal(signal.SIGSTOP)
             time.sleep(0.005)
             t_alone, t_2 = timed(False), timed(True)

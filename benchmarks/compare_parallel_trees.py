@@ -98,7 +98,9 @@ def _bench(tree: Path, layer: str, args, cache: Path) -> dict:
 
 
 def _layer(name: str) -> str:
-    if name in ("omp", "omp-passive", "omp-active", "workqueue", "tbb") or (name.startswith("omp-spin") and name[8:].isdigit()):
+    if name in ("omp", "omp-passive", "omp-active", "workqueue", "tbb"):
+        return name
+    if name.startswith("omp-spin") and name[len("omp-spin"):].isdigit():
         return name
     raise argparse.ArgumentTypeError(f"{name!r}: omp, omp-passive, omp-active, omp-spinK (K an integer), workqueue "
                                      "or tbb")

@@ -32,7 +32,7 @@ import compare_liggghts  # noqa: E402
 COLUMNS = ("start", "end", "cpu")
 
 
-def build(nchunks_max: int = 64):
+def build():
     """The instrumented step: (n_steps, dt, g, pairs, walls, par, acc, counters, R) fills R (steps,
     2 regions, 2 + 3 * chunks) with the region's call/return times and each chunk's start, end and
     thread-CPU seconds."""

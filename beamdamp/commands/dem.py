@@ -111,8 +111,8 @@ def register(subparsers) -> None:
                    "deterministic for a given thread count, equal to the serial step to round-off). Waiting threads "
                    "sleep at each join, which keeps two threads at about serial speed beside other work; on two "
                    "idle cores they gave 1.5-1.7x serial at N = 8000, and 1.8x with OMP_WAIT_POLICY=ACTIVE "
-                   "(spinning: only on a dedicated machine, it holds a core while idle and collapses beside "
-                   "other processes); docs/dem-engine.md")
+                   "(spinning: for a dedicated machine only; an idle thread then holds its core, and spinning "
+                   "waits fell to 0.2-0.4x serial beside other processes in some runs); docs/dem-engine.md")
     n.add_argument("--contact-conventions", choices=("default", "yade"),
                    help="contact law (default: default): default = the engine's Hertz-Mindlin law, whose shear "
                    "spring derives from a potential (F_t = k_t(delta) xi, energy-conserving when stuck), sphere-wall "

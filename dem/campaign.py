@@ -747,6 +747,8 @@ def fit_material(campaign: dict, outdir, overwrite: bool = False, model: str = "
     except ImportError as error:  # INTEGRATION POINT: the fit module is developed separately
         return {"skipped": f"constitutive.fit_amplitudes not available ({error})"}
     outdir = Path(outdir)
+    if (outdir / "material.toml").exists() and not overwrite:  # refused before the fit (~30 s), not after
+        raise FileExistsError(17, "output exists (use --force to overwrite)", str(outdir / "material.toml"))
     done = [c for c in campaign["cases"] if c.get("status") == "done"]
     if not done:
         return {"skipped": "no finished case"}

@@ -229,7 +229,7 @@ def test_fit_writes_material(fitted, monkeypatch):
     import constitutive.fit_amplitudes
     from dem.campaign import fit_material
 
-    copy, result, fit = fitted
+    copy, result, _ = fitted
     campaign = _campaign(copy)
     assert set(result) == {"material", "plots", "model", "reason", "warnings", "misfits", "excluded"}, result
     assert result["excluded"] == []
@@ -239,9 +239,12 @@ def test_fit_writes_material(fitted, monkeypatch):
     assert material["provenance"]["spec_hash"] == campaign["spec_hash"]
     assert list(Path(result["plots"]).glob("*.png"))
     written = Path(result["material"]).read_text()
-    # the same fit again (not recomputed: ~30 s, it is refused only when written)
-    monkeypatch.setattr(constitutive.fit_amplitudes, "fit_campaign", lambda loops, model: fit)
-    with pytest.raises(FileExistsError):
+    # the same call again is refused before it fits (a fit takes ~30 s)
+    def no_fit(loops, model):
+        raise AssertionError("fitted before refusing to overwrite material.toml")
+
+    monkeypatch.setattr(constitutive.fit_amplitudes, "fit_campaign", no_fit)
+    with pytest.raises(FileExistsError, match="material.toml"):
         fit_material(campaign, copy)
     assert Path(result["material"]).read_text() == written
 

@@ -69,8 +69,8 @@ def build():
     def spheres(g, walls, par, pairs, rows, dt_inc, h, dt, T):
         n = g.x.shape[0]
         nchunks = pairs.fb.shape[0] + 1
-        sums = np.zeros((nchunks, walls.cur.shape[0], 8))
-        out = np.zeros((nchunks, 3))
+        sums = np.empty((nchunks, walls.cur.shape[0], 8))  # as the kernel: np.zeros would be a region
+        out = np.empty((nchunks, 3))
         for c in prange(nchunks):
             buf = np.zeros(2, dtype=np.int64)
             T[c, 0] = wall(buf)

@@ -504,7 +504,9 @@ def scatter_parallel(x, v, w, r, start, js, hist, f, tq, fb, tb, rows, Estar, Gs
     chunk c >= 1 into fb[c-1], tb[c-1], not yet added. Returns (dissipation, D_nc) summed in chunk
     order (J)."""
     nchunks = rows.shape[0] - 1
-    dc = np.zeros((nchunks, 2))
+    # np.empty, not np.zeros, in a parallel function: numba turns np.zeros into a parallel region of
+    # its own (a launch and a join: ~20 us each on two threads with passive waiting)
+    dc = np.empty((nchunks, 2))
     for c in prange(nchunks):
         # np.int64: numba types the prange index int64 in the parent and uint64 in the outlined
         # loop, which compiled the whole pair kernel (both conventions) twice
@@ -1014,12 +1016,14 @@ def kick_drift_serial(g, h, dt, damped):
 def _sphere_rows(lo, hi, g, walls, par, pairs, rows, sums, out, dt_inc, h, dt, forces, kick, advance):
     """Spheres lo..hi-1 of the parallel step's per-sphere pass: if forces, their chunk buffers
     added in chunk order (buffer b from row rows[b + 1] on, :func:`_add_chunks`), their wall
-    contacts (per-wall sums into sums; one call for the range: a call per sphere passes both
-    records, ~30 arrays, and cost more than the walls) and gravity/damping; if kick, the second
-    half kick; if advance, the next step's first half kick, the drift and the zeroing of f, tq.
+    contacts (per-wall sums into sums, zeroed first; one call for the range: a call per sphere
+    passes both records, ~30 arrays, and cost more than the walls) and gravity/damping; if kick,
+    the second half kick; if advance, the next step's first half kick, the drift and the zeroing
+    of f, tq.
     Each sphere sees the serial step's operations in the serial step's order. Writes out =
     (second-kick damping work, first-kick damping work (J), largest squared displacement since the
     list build (m^2)). Compiled without fast math, like the serial kicks (same rounding)."""
+    sums[:, :] = 0.0
     f, tq, fb, tb = g.f, g.tq, pairs.fb, pairs.tb
     v, w, m, fd, tqd = g.v, g.w, g.m, g.fd, g.tqd
     damped = par.alpha > 0.0
@@ -1059,8 +1063,9 @@ def sphere_pass_parallel(g, walls, par, pairs, rows, dt_inc, h, dt, forces, kick
     wall sums are written to walls.force, walls.moment when forces."""
     n = g.x.shape[0]
     nchunks = pairs.fb.shape[0] + 1
-    sums = np.zeros((nchunks, walls.cur.shape[0], 9 if par.yade else 8))
-    out = np.zeros((nchunks, 3))
+    # np.empty (zeroed per chunk in _sphere_rows): np.zeros here would be two more parallel regions
+    sums = np.empty((nchunks, walls.cur.shape[0], 9 if par.yade else 8))
+    out = np.empty((nchunks, 3))
     for c in prange(nchunks):
         _sphere_rows(c * n // nchunks, (c + 1) * n // nchunks, g, walls, par, pairs, rows, sums[c], out[c], dt_inc,
                      h, dt, forces, kick, advance)

@@ -60,16 +60,23 @@ import bench_dem  # noqa: E402
 import compare_liggghts  # noqa: E402
 
 
+def sheared(packing, parallel: bool = False):
+    """A fresh Simulation of the packing (a checkpoint path) with its x walls turning as in
+    compare_liggghts.start_shear: the workload of every measurement here."""
+    import dem
+
+    sim = dem.Simulation.load_checkpoint(Path(packing), parallel=parallel)
+    compare_liggghts.start_shear(sim, compare_liggghts.shear_omega(sim))
+    return sim
+
+
 def interleaved(packing: Path, steps: int, rounds: int, threads: int, warmup: int = 100) -> dict:
     import numba
-
-    import dem
 
     cases = {"serial": (False, 1), "parallel_1": (True, 1), f"parallel_{threads}": (True, threads)}
     sims = {}
     for name, (par, nt) in cases.items():
-        sim = dem.Simulation.load_checkpoint(packing, parallel=par)
-        compare_liggghts.start_shear(sim, compare_liggghts.shear_omega(sim))
+        sim = sheared(packing, par)
         numba.set_num_threads(nt)
         sim.run(warmup)
         sims[name] = sim
@@ -224,13 +231,10 @@ def phase_profile(packing: Path, steps: int, threads: int) -> dict:
     on 1 and `threads` threads, after a warm-up; the Amdahl bound from the one-thread parallel run."""
     import numba
 
-    import dem
-
     out = {}
     for name, par, nt in (("serial", False, 1), ("parallel_1", True, 1), (f"parallel_{threads}", True, threads)):
         numba.set_num_threads(nt)
-        sim = dem.Simulation.load_checkpoint(packing, parallel=par)
-        compare_liggghts.start_shear(sim, compare_liggghts.shear_omega(sim))
+        sim = sheared(packing, par)
         sim.run(20)
         assert not sim.yade and sim.local_damping == 0.0
         run = _profiler(par)
@@ -263,10 +267,7 @@ def print_profile(prof: dict, threads: int) -> None:
 
 
 def _ceiling_worker(packing: str, steps: int, rounds: int, index: int, barrier, queue) -> None:
-    import dem
-
-    sim = dem.Simulation.load_checkpoint(Path(packing), parallel=False)
-    compare_liggghts.start_shear(sim, compare_liggghts.shear_omega(sim))
+    sim = sheared(packing)
     sim.run(100)
     for k in range(rounds):
         barrier.wait()
@@ -305,41 +306,35 @@ def ceiling(packing: Path, steps: int, rounds: int) -> dict:
                 ceiling_max=max(c))
 
 
-_BUSY = """
-import sys
-from pathlib import Path
-sys.path.insert(0, sys.argv[1])
-import dem, compare_liggghts
-sim = dem.Simulation.load_checkpoint(Path(sys.argv[2]))
-compare_liggghts.start_shear(sim, compare_liggghts.shear_omega(sim))
-sim.run(5)
-print("ready", flush=True)
-while True:
-    sim.run(20)
-"""
+def _busy_worker(packing: str, ready) -> None:
+    """--paired's second process: the serial step without pause (stopped and resumed by signals)."""
+    sim = sheared(packing)
+    sim.run(5)
+    ready.set()
+    while True:
+        sim.run(20)
 
 
 def paired(packing: Path, steps: int, iterations: int, threads: int) -> dict:
     """Ceiling and two-thread speed-up in the same iterations (see --paired)."""
+    import multiprocessing as mp
     import signal
-    import subprocess
 
     import numba
 
-    import dem
-
     if not hasattr(signal, "SIGSTOP"):
         raise SystemExit("--paired needs SIGSTOP/SIGCONT (POSIX)")
-    busy = subprocess.Popen([sys.executable, "-c", _BUSY, str(Path(__file__).parent), str(packing)],
-                            stdout=subprocess.PIPE, text=True)
+    ctx = mp.get_context("spawn")
+    ready = ctx.Event()
+    busy = ctx.Process(target=_busy_worker, args=(str(packing), ready), daemon=True)
+    busy.start()
     try:
-        if busy.stdout.readline().strip() != "ready":
+        if not ready.wait(600):
             raise SystemExit("--paired: the second serial process did not start")
         sims = {}
         for par in (False, True):
             numba.set_num_threads(threads if par else 1)
-            sims[par] = dem.Simulation.load_checkpoint(packing, parallel=par)
-            compare_liggghts.start_shear(sims[par], compare_liggghts.shear_omega(sims[par]))
+            sims[par] = sheared(packing, par)
             sims[par].run(20)
 
         def timed(par):
@@ -350,15 +345,15 @@ def paired(packing: Path, steps: int, iterations: int, threads: int) -> dict:
 
         rows = []
         for _ in range(iterations):
-            busy.send_signal(signal.SIGSTOP)
+            os.kill(busy.pid, signal.SIGSTOP)
             time.sleep(0.005)
             t_alone, t_2 = timed(False), timed(True)
-            busy.send_signal(signal.SIGCONT)
+            os.kill(busy.pid, signal.SIGCONT)
             time.sleep(0.005)
             rows.append(dict(t_alone=t_alone, t_2=t_2, t_beside=timed(False)))
     finally:
         busy.kill()
-        busy.wait()
+        busy.join()
     out = dict(steps=steps, iterations=rows)
     for name, values in (("ceiling", [2 * r["t_alone"] / r["t_beside"] for r in rows]),
                          ("speedup", [r["t_alone"] / r["t_2"] for r in rows]),

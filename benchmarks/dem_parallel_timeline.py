@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent))
+import bench_dem_parallel  # noqa: E402
 import compare_liggghts  # noqa: E402
 
 COLUMNS = ("start", "end", "cpu")
@@ -120,11 +121,7 @@ def main(argv=None):
         raise SystemExit("--steps must be >= 30 (20 are warm-up)")
     import numba
 
-    import dem
-
-    packing = compare_liggghts.cached_packing(args.n, args.phi, args.cache)
-    sim = dem.Simulation.load_checkpoint(packing, parallel=True)
-    compare_liggghts.start_shear(sim, compare_liggghts.shear_omega(sim))
+    sim = bench_dem_parallel.sheared(compare_liggghts.cached_packing(args.n, args.phi, args.cache), parallel=True)
     sim.run(20)
     g, pairs, walls, params = sim.records()
     nch = pairs.fb.shape[0] + 1

@@ -36,8 +36,13 @@ speed drifts from minute to minute (a ceiling and a speed-up taken minutes apart
 than the gap between them): a second process runs the serial step without pause and is stopped
 (SIGSTOP) or let run (SIGCONT); each iteration times `--steps` serial steps with it stopped
 (t_alone), the two-thread parallel step with it stopped (t_2), and serial steps beside it
-(t_beside). Per iteration: ceiling 2 t_alone / t_beside, speed-up t_alone / t_2, and their ratio
-(the share of the ceiling the threads reach); medians and quartiles over `--rounds` iterations.
+(t_beside), while the second process reports its own steps and times (t_other: its time for
+`--steps` steps over the same window). Per iteration: ceiling t_alone (1/t_beside + 1/t_other)
+(both processes' throughput), ceiling_slower 2 t_alone / max(t_beside, t_other) (twice the slower
+process: what threads that wait for each other at every join can reach where one virtual CPU runs
+slower than the other), speed-up t_alone / t_2, and the shares of both ceilings the threads reach;
+medians and quartiles over `--rounds` iterations. (Until 2026-12-18 the ceiling was 2 t_alone /
+t_beside, the first process only.)
 With spinning waits (OMP_WAIT_POLICY=ACTIVE) the idle worker thread spins beside the serial runs,
 so the ceiling is not valid there (the speed-up is).
 """
@@ -306,13 +311,17 @@ def ceiling(packing: Path, steps: int, rounds: int) -> dict:
                 ceiling_max=max(c))
 
 
-def _busy_worker(packing: str, ready) -> None:
-    """--paired's second process: the serial step without pause (stopped and resumed by signals)."""
+def _busy_worker(packing: str, ready, progress) -> None:
+    """--paired's second process: the serial step without pause (stopped and resumed by signals),
+    writing its step count and the time (time.perf_counter: CLOCK_MONOTONIC, shared by the
+    processes) into progress after every 10 steps."""
     sim = sheared(packing)
     sim.run(5)
     ready.set()
     while True:
-        sim.run(20)
+        sim.run(10)
+        progress[0] += 10
+        progress[1] = time.perf_counter()
 
 
 def paired(packing: Path, steps: int, iterations: int, threads: int) -> dict:
@@ -326,7 +335,8 @@ def paired(packing: Path, steps: int, iterations: int, threads: int) -> dict:
         raise SystemExit("--paired needs SIGSTOP/SIGCONT (POSIX)")
     ctx = mp.get_context("spawn")
     ready = ctx.Event()
-    busy = ctx.Process(target=_busy_worker, args=(str(packing), ready), daemon=True)
+    progress = ctx.RawArray("d", 2)
+    busy = ctx.Process(target=_busy_worker, args=(str(packing), ready, progress), daemon=True)
     busy.start()
     try:
         if not ready.wait(600):
@@ -343,21 +353,37 @@ def paired(packing: Path, steps: int, iterations: int, threads: int) -> dict:
             sims[par].run(steps)
             return time.perf_counter() - t0
 
+        def next_report(progress):
+            n = progress[0]
+            t_end = time.perf_counter() + 5.0
+            while progress[0] == n and time.perf_counter() < t_end:
+                time.sleep(0.0005)
+            return progress[0], progress[1]
+
         rows = []
         for _ in range(iterations):
             os.kill(busy.pid, signal.SIGSTOP)
             time.sleep(0.005)
             t_alone, t_2 = timed(False), timed(True)
             os.kill(busy.pid, signal.SIGCONT)
-            time.sleep(0.005)
-            rows.append(dict(t_alone=t_alone, t_2=t_2, t_beside=timed(False)))
+            n0, s0 = next_report(progress)  # its first report since it was stopped
+            t_beside = timed(False)
+            n1, s1 = next_report(progress)
+            # the second process's own step time over (about) the same window
+            t_other = steps * (s1 - s0) / (n1 - n0) if n1 > n0 else float("inf")
+            rows.append(dict(t_alone=t_alone, t_2=t_2, t_beside=t_beside, t_other=t_other))
     finally:
         busy.kill()
         busy.join()
     out = dict(steps=steps, iterations=rows)
-    for name, values in (("ceiling", [2 * r["t_alone"] / r["t_beside"] for r in rows]),
+    # ceiling: both processes' throughput over one alone; ceiling_slower: twice the slower one's
+    # (what a step whose threads wait for each other at every join can reach)
+    for name, values in (("ceiling", [r["t_alone"] * (1 / r["t_beside"] + 1 / r["t_other"]) for r in rows]),
+                         ("ceiling_slower", [2 * r["t_alone"] / max(r["t_beside"], r["t_other"]) for r in rows]),
                          ("speedup", [r["t_alone"] / r["t_2"] for r in rows]),
-                         ("share_of_ceiling", [r["t_beside"] / (2 * r["t_2"]) for r in rows])):
+                         ("share_of_ceiling", [r["t_alone"] / r["t_2"] / (r["t_alone"] * (1 / r["t_beside"] + 1 / r["t_other"]))
+                                              for r in rows]),
+                         ("share_of_ceiling_slower", [max(r["t_beside"], r["t_other"]) / (2 * r["t_2"]) for r in rows])):
         q = statistics.quantiles(values, n=4) if len(values) > 1 else values * 3
         out[name] = dict(median=statistics.median(values), q1=q[0], q3=q[-1])
         print(f"  {name:17s} median {out[name]['median']:.3f} (quartiles {q[0]:.3f}-{q[-1]:.3f})", flush=True)

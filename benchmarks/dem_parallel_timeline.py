@@ -72,12 +72,13 @@ def build():
         nchunks = pairs.fb.shape[0] + 1
         sums = np.empty((nchunks, walls.cur.shape[0], 8))  # as the kernel: np.zeros would be a region
         out = np.empty((nchunks, 3))
+        bounds = K.sphere_ranges(rows, n)
         for c in prange(nchunks):
             buf = np.zeros(2, dtype=np.int64)
             T[c, 0] = wall(buf)
             u = cpu(buf)
-            K._sphere_rows(c * n // nchunks, (c + 1) * n // nchunks, g, walls, par, pairs, rows, sums[c], out[c],
-                           dt_inc, h, dt, np.bool_(True), np.bool_(True), np.bool_(True))
+            K._sphere_rows(bounds[c], bounds[c + 1], g, walls, par, pairs, rows, sums[c], out[c], dt_inc, h, dt,
+                           np.bool_(True), np.bool_(True), np.bool_(True))
             T[c, 1] = wall(buf)
             T[c, 2] = cpu(buf) - u
         K._wall_totals(sums[0], walls.force, walls.moment)
@@ -128,13 +129,17 @@ def main(argv=None):
     if params.yade or params.alpha > 0.0:
         raise SystemExit("the timeline copies the default-conventions, undamped shear step")
     steps = build()
+    from dem import kernels as K
+
     R = np.zeros((args.steps, 2, 2 + 3 * nch))
     steps(3, sim.dt, g, pairs, walls, params, sim.acc, sim.counters, R)  # compiles
     R[:] = 0.0
     steps(args.steps, sim.dt, g, pairs, walls, params, sim.acc, sim.counters, R)
     R = 1e6 * R[20:]
+    rows = K.chunk_rows(pairs.start, nch)
     print(f"N = {sim.n}, {numba.get_num_threads()} threads ({numba.threading_layer()}), {nch} chunks, "
-          f"{args.steps - 20} steps: medians (p10-p90) in us")
+          f"{args.steps - 20} steps: medians (p10-p90) in us; scatter rows {list(rows)}, per-sphere ranges "
+          f"{list(K.sphere_ranges(rows, sim.n))}")
 
     def row(name, a):
         print(f"  {name:34s} {np.median(a):8.1f} ({np.percentile(a, 10):7.1f}-{np.percentile(a, 90):7.1f})")

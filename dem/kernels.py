@@ -252,36 +252,55 @@ def chunk_rows(start, nchunks):
     return b
 
 
-@njit(cache=True, inline="always")
-def _zero_from(a, lo):
-    """a[lo:] = 0 for a 2-D array (a loop, as :func:`_copy`)."""
-    for i in range(lo, a.shape[0]):
-        for k in range(a.shape[1]):
-            a[i, k] = 0.0
+#: The cost of adding (and zeroing) one chunk buffer's row of a sphere in the per-sphere pass,
+#: relative to the rest of that sphere's pass (its walls, two half kicks and drift); it sets where
+#: :func:`sphere_ranges` cuts the pass. Measured with benchmarks/dem_parallel_timeline.py (N = 8000,
+#: two threads, AMD EPYC): the range that adds a buffer ran 1.2-1.3x as long per sphere. Only the
+#: balance of the threads depends on it, never a result's validity.
+BUFFER_ROW_COST = 0.1
 
 
-@njit(cache=True, inline="always")
-def _private_buffers(fb, tb, c, lo):
-    """Chunk c's (>= 1) force and torque buffers fb[c-1], tb[c-1], zeroed from its first row lo on
-    (it touches no sphere below)."""
-    fc = fb[c - 1]
-    tc = tb[c - 1]
-    _zero_from(fc, lo)
-    _zero_from(tc, lo)
-    return fc, tc
+@njit(cache=True)
+def sphere_ranges(rows, n):
+    """Bounds s (T + 1) of the per-sphere pass's T row ranges s[c]..s[c+1]-1, of about equal cost
+    for the scatter chunks rows (T + 1 bounds, :func:`chunk_rows`): a sphere of scatter chunk c
+    adds c chunk buffers, so it costs 1 + c BUFFER_ROW_COST. T = 1: [0, n].
+
+    Example: ``sphere_ranges(np.array([0, 4000, 8000]), 8000)  # [0, 4400, 8000]: 4400 + 3600 x 1.25 = 2 x 4500``
+    """
+    T = rows.shape[0] - 1
+    s = np.empty(T + 1, dtype=np.int64)
+    s[0] = 0
+    s[T] = n
+    total = 0.0
+    for c in range(T):
+        total += (rows[c + 1] - rows[c]) * (1.0 + c * BUFFER_ROW_COST)
+    c = 0
+    before = 0.0  # cost of the rows below rows[c]
+    for k in range(1, T):
+        target = total * k / T
+        while c < T - 1 and before + (rows[c + 1] - rows[c]) * (1.0 + c * BUFFER_ROW_COST) < target:
+            before += (rows[c + 1] - rows[c]) * (1.0 + c * BUFFER_ROW_COST)
+            c += 1
+        cut = rows[c] + np.int64((target - before) / (1.0 + c * BUFFER_ROW_COST))
+        s[k] = min(max(cut, s[k - 1]), n)
+    return s
 
 
 @njit(cache=True, fastmath=_FAST, parallel=True)
 def _add_chunks(fb, tb, f, tq, rows):
-    """f[i] += fb[c, i], tq[i] += tb[c, i] over the buffers c in order (deterministic). Chunk c + 1
-    starts at row rows[c + 1] and touches only spheres i >= rows[c + 1] (pairs j > i), so its buffer
-    is read (and was zeroed) from there on."""
+    """f[i] += fb[c, i], tq[i] += tb[c, i] over the buffers c in order (deterministic), each
+    buffer row zeroed once added (the buffers are zero between an addition and the next scatter).
+    Chunk c + 1 starts at row rows[c + 1] and touches only spheres i >= rows[c + 1] (pairs j > i),
+    so its buffer is read from there on."""
     for i in prange(f.shape[0]):
         for c in range(fb.shape[0]):
             if i >= rows[c + 1]:
                 for a in range(3):
                     f[i, a] += fb[c, i, a]
                     tq[i, a] += tb[c, i, a]
+                    fb[c, i, a] = 0.0
+                    tb[c, i, a] = 0.0
 
 
 @njit(cache=True)
@@ -485,13 +504,14 @@ def pair_forces_parallel_yade(x, v, w, r, start, js, fs, f, tq, Estar, Gstar, mu
 @njit(cache=True, fastmath=_FAST)
 def _scatter_chunk(c, rows, x, v, w, r, start, js, hist, f, tq, fb, tb, Estar, Gstar, law, dt_inc, yade):
     """Rows rows[c]..rows[c+1]-1 of the half list scattered into f, tq (chunk 0) or into the
-    chunk's private buffers fb[c-1], tb[c-1] (zeroed from rows[c] on). law: the slip ratio, or mu
+    chunk's private buffers fb[c-1], tb[c-1] (zero: whoever adds a buffer row zeroes it, so that the
+    scatter's second thread does not zero it first). law: the slip ratio, or mu
     with Yade's conventions (yade). Returns (dissipation, D_nc) (J)."""
     lo, hi = rows[c], rows[c + 1]
     if c == 0:
         fc, tc = f, tq
     else:
-        fc, tc = _private_buffers(fb, tb, c, lo)
+        fc, tc = fb[c - 1], tb[c - 1]
     if yade:
         return _scatter_rows_yade(lo, hi, x, v, w, r, start, js, hist, fc, tc, Estar, Gstar, law, dt_inc)
     return _scatter_rows(lo, hi, x, v, w, r, start, js, hist, fc, tc, Estar, Gstar, law, dt_inc), 0.0
@@ -1015,7 +1035,7 @@ def kick_drift_serial(g, h, dt, damped):
 @njit(cache=True)
 def _sphere_rows(lo, hi, g, walls, par, pairs, rows, sums, out, dt_inc, h, dt, forces, kick, advance):
     """Spheres lo..hi-1 of the parallel step's per-sphere pass: if forces, their chunk buffers
-    added in chunk order (buffer b from row rows[b + 1] on, :func:`_add_chunks`), their wall
+    added in chunk order and zeroed (buffer b from row rows[b + 1] on, :func:`_add_chunks`), their wall
     contacts (per-wall sums into sums, zeroed first; one call for the range: a call per sphere
     passes both records, ~30 arrays, and cost more than the walls) and gravity/damping; if kick,
     the second half kick; if advance, the next step's first half kick, the drift and the zeroing
@@ -1034,6 +1054,8 @@ def _sphere_rows(lo, hi, g, walls, par, pairs, rows, sums, out, dt_inc, h, dt, f
                 for a in range(3):
                     f[i, a] += fb[b, i, a]
                     tq[i, a] += tb[b, i, a]
+                    fb[b, i, a] = 0.0
+                    tb[b, i, a] = 0.0
         _wall_rows(lo, hi, g, walls, sums, dt_inc, par.yade)
         if _loaded(par):
             for i in range(lo, hi):
@@ -1056,7 +1078,7 @@ def _sphere_rows(lo, hi, g, walls, par, pairs, rows, sums, out, dt_inc, h, dt, f
 @njit(cache=True, parallel=True)
 def sphere_pass_parallel(g, walls, par, pairs, rows, dt_inc, h, dt, forces, kick, advance):
     """The per-sphere pass of the parallel step (:func:`_sphere_rows`) on T = pairs.fb.shape[0] + 1
-    equal row ranges, one per prange iteration, with per-range wall sums and work added in range
+    row ranges of about equal cost (:func:`sphere_ranges`), one per prange iteration, with per-range wall sums and work added in range
     order (deterministic for a given T; T = 1 does what the serial step does, in its order).
     Returns (wall dissipation (J), wall power (W), Yade's wall D_nc (J), second-kick damping work,
     first-kick damping work (J), largest squared displacement since the list build (m^2)); the
@@ -1066,9 +1088,10 @@ def sphere_pass_parallel(g, walls, par, pairs, rows, dt_inc, h, dt, forces, kick
     # np.empty (zeroed per chunk in _sphere_rows): np.zeros here would be two more parallel regions
     sums = np.empty((nchunks, walls.cur.shape[0], 9 if par.yade else 8))
     out = np.empty((nchunks, 3))
+    bounds = sphere_ranges(rows, n)
     for c in prange(nchunks):
-        _sphere_rows(c * n // nchunks, (c + 1) * n // nchunks, g, walls, par, pairs, rows, sums[c], out[c], dt_inc,
-                     h, dt, forces, kick, advance)
+        _sphere_rows(bounds[c], bounds[c + 1], g, walls, par, pairs, rows, sums[c], out[c], dt_inc, h, dt, forces,
+                     kick, advance)
     w2 = out[0, 0]
     w1 = out[0, 1]
     dmax2 = out[0, 2]

@@ -81,6 +81,7 @@ def test_serial_and_parallel_agree():      # test_parallel_chunks_match_serial f
     assert ma["n_wall_contacts"] > 0 or a.acc[3] == 0.0
     assert np.allclose(ma["wall_force"], mb["wall_force"], rtol=1e-9, atol=1e-9 * np.abs(ma["wall_force"]).max())
     assert mb["dissipated_friction"] == pytest.approx(ma["dissipated_friction"], rel=1e-9)
+    assert not b.fb.any() and not b.tb.any()  # the per-sphere pass zeroes the chunk buffers it adds
 
 
 def _dense_contacts(seed=3, n_side=6):
@@ -121,7 +122,10 @@ def test_parallel_chunks_match_serial(yade):
         if chunks is None:
             d = serial(*args)
         else:
-            d = parallel(*args, np.full((chunks - 1, n, 3), np.nan), np.full((chunks - 1, n, 3), np.nan))
+            fb, tb = np.zeros((chunks - 1, n, 3)), np.zeros((chunks - 1, n, 3))
+            d = parallel(*args, fb, tb)
+            # the buffers are left zero for the next scatter (which does not zero them)
+            assert not fb.any() and not tb.any()
         return f, tq, xi, np.atleast_1d(d)
 
     ref = forces()
@@ -187,6 +191,20 @@ def test_chunk_rows_balance_pairs():
     counts = np.diff(start[b])
     assert b[0] == 0 and b[-1] == 999 and np.all(np.diff(b) >= 0)
     assert counts.sum() == start[-1] and counts.max() - counts.min() <= 2 * 12
+
+
+def test_sphere_ranges_balance_the_buffer_additions():
+    from dem.kernels import BUFFER_ROW_COST, sphere_ranges
+
+    assert sphere_ranges(np.array([0, 8000]), 8000).tolist() == [0, 8000]
+    for rows in ([0, 4000, 8000], [0, 3904, 8000], [0, 100, 2000, 7000, 8000], [0, 0, 0, 8000], [0, 8000, 8000]):
+        rows = np.array(rows)
+        s = sphere_ranges(rows, 8000)
+        assert s[0] == 0 and s[-1] == 8000 and np.all(np.diff(s) >= 0)
+        # a sphere of scatter chunk c costs 1 + c BUFFER_ROW_COST (it adds c buffers)
+        cost = np.cumsum(np.r_[0.0, 1.0 + BUFFER_ROW_COST * (np.searchsorted(rows, np.arange(8000), "right") - 1)])
+        share = np.diff(cost[s])
+        assert np.abs(share - cost[-1] / (len(rows) - 1)).max() <= 1.0 + BUFFER_ROW_COST * len(rows)
 
 
 def test_parallel_on_one_thread_is_the_serial_kernel():

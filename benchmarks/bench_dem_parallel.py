@@ -381,8 +381,7 @@ def paired(packing: Path, steps: int, iterations: int, threads: int) -> dict:
     for name, values in (("ceiling", [r["t_alone"] * (1 / r["t_beside"] + 1 / r["t_other"]) for r in rows]),
                          ("ceiling_slower", [2 * r["t_alone"] / max(r["t_beside"], r["t_other"]) for r in rows]),
                          ("speedup", [r["t_alone"] / r["t_2"] for r in rows]),
-                         ("share_of_ceiling", [r["t_alone"] / r["t_2"] / (r["t_alone"] * (1 / r["t_beside"] + 1 / r["t_other"]))
-                                              for r in rows]),
+                         ("share_of_ceiling", [1 / (r["t_2"] * (1 / r["t_beside"] + 1 / r["t_other"])) for r in rows]),
                          ("share_of_ceiling_slower", [max(r["t_beside"], r["t_other"]) / (2 * r["t_2"]) for r in rows])):
         q = statistics.quantiles(values, n=4) if len(values) > 1 else values * 3
         out[name] = dict(median=statistics.median(values), q1=q[0], q3=q[-1])

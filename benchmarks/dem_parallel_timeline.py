@@ -9,8 +9,11 @@ chunk (the same chunk functions, dem.kernels._scatter_chunk and dem.kernels._sph
 same data). Per region and step: the region's wall time (from the call to its return), each
 chunk's start after the call (the launch: numba's argument packing and OpenMP waking the thread),
 its wall and thread-CPU duration (wall > CPU: the thread lost its core), and the time from its end
-to the region's return (waiting for the other chunk, and the join). Medians and 10th/90th
-percentiles over the steps after 20 of warm-up (microseconds).
+to the region's return (waiting for the other chunk, and the join); per chunk, the virtual CPUs it
+ran on and the share of steps in which it took more than 1.3x the fastest chunk's median (the slow
+steps of a host's slower vCPU: pin with GOMP_CPU_AFFINITY="0 1" or "1 0" to tell a vCPU from a
+role, docs/dem-engine.md). Medians and 10th/90th percentiles over the steps after 20 of warm-up
+(microseconds).
 
 Read on an idle machine only; chunk durations of the two threads that differ with equal CPU and
 wall time are a thread running slower, not waiting (the host's two virtual CPUs can differ).
@@ -30,13 +33,13 @@ sys.path.insert(0, str(Path(__file__).parent))
 import bench_dem_parallel  # noqa: E402
 import compare_liggghts  # noqa: E402
 
-COLUMNS = ("start", "end", "cpu")
+COLUMNS = ("start", "end", "cpu", "vcpu")
 
 
 def build():
     """The instrumented step: (n_steps, dt, g, pairs, walls, par, acc, counters, R) fills R (steps,
-    2 regions, 2 + 3 * chunks) with the region's call/return times and each chunk's start, end and
-    thread-CPU seconds."""
+    2 regions, 2 + 4 * chunks) with the region's call/return times and each chunk's start, end,
+    thread-CPU seconds and the virtual CPU it ran on (sched_getcpu at its end)."""
     from numba import njit, prange
 
     from dem import kernels as K
@@ -49,6 +52,10 @@ def build():
     def wall(buf):
         clock_gettime(1, buf.ctypes.data)  # CLOCK_MONOTONIC
         return buf[0] + 1e-9 * buf[1]
+
+    sched_getcpu = ctypes.CDLL(None).sched_getcpu
+    sched_getcpu.argtypes = []
+    sched_getcpu.restype = ctypes.c_int
 
     @njit
     def cpu(buf):
@@ -65,6 +72,7 @@ def build():
                              dt_inc, False)
             T[c, 1] = wall(buf)
             T[c, 2] = cpu(buf) - u
+            T[c, 3] = sched_getcpu()
 
     @njit(parallel=True)
     def spheres(g, walls, par, pairs, rows, dt_inc, h, dt, T):
@@ -81,6 +89,7 @@ def build():
                            np.bool_(True), np.bool_(True), np.bool_(True))
             T[c, 1] = wall(buf)
             T[c, 2] = cpu(buf) - u
+            T[c, 3] = sched_getcpu()
         K._wall_totals(sums[0], walls.force, walls.moment)
 
     @njit
@@ -89,7 +98,7 @@ def build():
         h = 0.5 * dt
         rows = K.chunk_rows(pairs.start, pairs.fb.shape[0] + 1)
         nch = rows.shape[0] - 1
-        T = np.zeros((nch, 3))
+        T = np.zeros((nch, 4))
         for s in range(n_steps):
             acc[0] = (counters[0] + 1) * dt
             K.wall_geometry(acc[0], walls)
@@ -103,8 +112,8 @@ def build():
                 R[s, region, 0] = t0
                 R[s, region, 1] = wall(buf)
                 for c in range(nch):
-                    for k in range(3):
-                        R[s, region, 2 + 3 * c + k] = T[c, k]
+                    for k in range(4):
+                        R[s, region, 2 + 4 * c + k] = T[c, k]
             counters[0] += 1
         return pairs
 
@@ -131,11 +140,13 @@ def main(argv=None):
     steps = build()
     from dem import kernels as K
 
-    R = np.zeros((args.steps, 2, 2 + 3 * nch))
+    R = np.zeros((args.steps, 2, 2 + 4 * nch))
     steps(3, sim.dt, g, pairs, walls, params, sim.acc, sim.counters, R)  # compiles
     R[:] = 0.0
     steps(args.steps, sim.dt, g, pairs, walls, params, sim.acc, sim.counters, R)
-    R = 1e6 * R[20:]
+    R = R[20:]
+    vcpus = R[:, :, 5::4].astype(int)
+    R = 1e6 * R
     rows = K.chunk_rows(pairs.start, nch)
     print(f"N = {sim.n}, {numba.get_num_threads()} threads ({numba.threading_layer()}), {nch} chunks, "
           f"{args.steps - 20} steps: medians (p10-p90) in us; scatter rows {list(rows)}, per-sphere ranges "
@@ -148,12 +159,18 @@ def main(argv=None):
         b, e = R[:, region, 0], R[:, region, 1]
         print(title)
         row("region, call to return", e - b)
+        durations = [R[:, region, 3 + 4 * c] - R[:, region, 2 + 4 * c] for c in range(nch)]
+        fastest = min(np.median(d) for d in durations)
         for c in range(nch):
-            s0, s1, u = (R[:, region, 2 + 3 * c + k] for k in range(3))
+            s0, s1, u = (R[:, region, 2 + 4 * c + k] for k in range(3))
             row(f"chunk {c}: start after the call", s0 - b)
             row(f"chunk {c}: duration, wall", s1 - s0)
             row(f"chunk {c}: duration, thread CPU", u)
             row(f"chunk {c}: end to the return", e - s1)
+            ids, counts = np.unique(vcpus[:, region, c], return_counts=True)
+            # slow steps: a chunk 1.3x the fastest chunk's median (a host's slower virtual CPU)
+            print(f"  chunk {c}: on vCPU " + ", ".join(f"{i} ({k / len(b):.0%})" for i, k in zip(ids, counts))
+                  + f"; steps over 1.3x the fastest chunk's median: {np.mean(durations[c] > 1.3 * fastest):.0%}")
     return 0
 
 

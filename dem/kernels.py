@@ -1078,8 +1078,9 @@ def _sphere_rows(lo, hi, g, walls, par, pairs, rows, sums, out, dt_inc, h, dt, f
 @njit(cache=True, parallel=True)
 def sphere_pass_parallel(g, walls, par, pairs, rows, dt_inc, h, dt, forces, kick, advance):
     """The per-sphere pass of the parallel step (:func:`_sphere_rows`) on T = pairs.fb.shape[0] + 1
-    row ranges of about equal cost (:func:`sphere_ranges`), one per prange iteration, with per-range wall sums and work added in range
-    order (deterministic for a given T; T = 1 does what the serial step does, in its order).
+    row ranges of about equal cost (:func:`sphere_ranges`), one per prange iteration, with
+    per-range wall sums and work added in range order (deterministic for a given T; T = 1 does what
+    the serial step does, in its order).
     Returns (wall dissipation (J), wall power (W), Yade's wall D_nc (J), second-kick damping work,
     first-kick damping work (J), largest squared displacement since the list build (m^2)); the
     wall sums are written to walls.force, walls.moment when forces."""

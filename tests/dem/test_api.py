@@ -68,8 +68,10 @@ def test_checkpoint_resumes_bit_identically(tmp_path):
     assert sim.n_rebuilds > 0
 
 
-@pytest.mark.slow      # ~90 s: compiles the parallel step (two prange regions); the fast suite keeps
-def test_serial_and_parallel_agree():      # test_parallel_chunks_match_serial for the parallel forces
+# on numba's threads (two on a 2-core machine: one private buffer; Yade's conventions:
+# test_yade_serial_and_parallel_agree); the compilation is the one the fast suite pays anyway
+# (test_parallel_on_one_thread_is_the_serial_kernel), so the run costs ~0.2 s
+def test_serial_and_parallel_agree():
     a = lattice_gas(mu=0.3, wall_mu=0.2, speed=3.0)
     b = lattice_gas(mu=0.3, wall_mu=0.2, speed=3.0, parallel=True)
     a.run(800)

@@ -187,3 +187,4 @@ def test_yade_serial_and_parallel_agree():
     assert np.allclose(sims[0].x, sims[1].x, rtol=0, atol=1e-9 * 1e-2)
     for key in ("dissipated_friction", "dissipated_incremental", "elastic_tangential"):
         assert a[key] == pytest.approx(b[key], rel=1e-9, abs=1e-15)
+    assert not sims[1].fb.any() and not sims[1].tb.any()  # the per-sphere pass zeroes what it adds

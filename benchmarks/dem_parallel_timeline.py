@@ -33,9 +33,6 @@ sys.path.insert(0, str(Path(__file__).parent))
 import bench_dem_parallel  # noqa: E402
 import compare_liggghts  # noqa: E402
 
-COLUMNS = ("start", "end", "cpu", "vcpu")
-
-
 def build():
     """The instrumented step: (n_steps, dt, g, pairs, walls, par, acc, counters, R) fills R (steps,
     2 regions, 2 + 4 * chunks) with the region's call/return times and each chunk's start, end,
@@ -149,8 +146,8 @@ def main(argv=None):
     R = 1e6 * R
     rows = K.chunk_rows(pairs.start, nch)
     print(f"N = {sim.n}, {numba.get_num_threads()} threads ({numba.threading_layer()}), {nch} chunks, "
-          f"{args.steps - 20} steps: medians (p10-p90) in us; scatter rows {list(rows)}, per-sphere ranges "
-          f"{list(K.sphere_ranges(rows, sim.n))}")
+          f"{args.steps - 20} steps: medians (p10-p90) in us; scatter rows {rows.tolist()}, per-sphere ranges "
+          f"{K.sphere_ranges(rows, sim.n).tolist()}")
 
     def row(name, a):
         print(f"  {name:34s} {np.median(a):8.1f} ({np.percentile(a, 10):7.1f}-{np.percentile(a, 90):7.1f})")

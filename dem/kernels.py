@@ -255,18 +255,26 @@ def chunk_rows(start, nchunks):
 #: The cost of adding (and zeroing) one chunk buffer's row of a sphere in the per-sphere pass,
 #: relative to the rest of that sphere's pass (its walls, two half kicks and drift); it sets where
 #: :func:`sphere_ranges` cuts the pass. Measured with benchmarks/dem_parallel_timeline.py (N = 8000,
-#: two threads, AMD EPYC): the range that adds a buffer ran 1.2-1.3x as long per sphere. Only the
-#: balance of the threads depends on it, never a result's validity.
+#: two threads, AMD EPYC): 0.05 left the worker's range 11 % longer than the main thread's, 0.25 the
+#: main thread's 18 % longer, 0.1 balanced them (221 / 221-226 us). Only the balance of the threads
+#: depends on it, never a result.
 BUFFER_ROW_COST = 0.1
+
+
+@njit(cache=True, inline="always")
+def _sphere_cost(c):
+    """The per-sphere pass's cost of a sphere of scatter chunk c (it adds c buffers), in spheres."""
+    return 1.0 + c * BUFFER_ROW_COST
 
 
 @njit(cache=True)
 def sphere_ranges(rows, n):
     """Bounds s (T + 1) of the per-sphere pass's T row ranges s[c]..s[c+1]-1, of about equal cost
     for the scatter chunks rows (T + 1 bounds, :func:`chunk_rows`): a sphere of scatter chunk c
-    adds c chunk buffers, so it costs 1 + c BUFFER_ROW_COST. T = 1: [0, n].
+    costs 1 + c BUFFER_ROW_COST (:func:`_sphere_cost`). T = 1: [0, n].
 
-    Example: ``sphere_ranges(np.array([0, 4000, 8000]), 8000)  # [0, 4400, 8000]: 4400 + 3600 x 1.25 = 2 x 4500``
+    Example: ``sphere_ranges(np.array([0, 4000, 8000]), 8000)  # [0, 4181, 8000]``
+    (4000 + 181 x 1.1 = 3819 x 1.1 = 4200, half of the total 4000 + 4000 x 1.1)
     """
     T = rows.shape[0] - 1
     s = np.empty(T + 1, dtype=np.int64)
@@ -274,16 +282,15 @@ def sphere_ranges(rows, n):
     s[T] = n
     total = 0.0
     for c in range(T):
-        total += (rows[c + 1] - rows[c]) * (1.0 + c * BUFFER_ROW_COST)
+        total += (rows[c + 1] - rows[c]) * _sphere_cost(c)
     c = 0
     before = 0.0  # cost of the rows below rows[c]
     for k in range(1, T):
         target = total * k / T
-        while c < T - 1 and before + (rows[c + 1] - rows[c]) * (1.0 + c * BUFFER_ROW_COST) < target:
-            before += (rows[c + 1] - rows[c]) * (1.0 + c * BUFFER_ROW_COST)
+        while c < T - 1 and before + (rows[c + 1] - rows[c]) * _sphere_cost(c) < target:
+            before += (rows[c + 1] - rows[c]) * _sphere_cost(c)
             c += 1
-        cut = rows[c] + np.int64((target - before) / (1.0 + c * BUFFER_ROW_COST))
-        s[k] = min(max(cut, s[k - 1]), n)
+        s[k] = min(max(rows[c] + np.int64((target - before) / _sphere_cost(c)), s[k - 1]), n)
     return s
 
 
@@ -504,9 +511,9 @@ def pair_forces_parallel_yade(x, v, w, r, start, js, fs, f, tq, Estar, Gstar, mu
 @njit(cache=True, fastmath=_FAST)
 def _scatter_chunk(c, rows, x, v, w, r, start, js, hist, f, tq, fb, tb, Estar, Gstar, law, dt_inc, yade):
     """Rows rows[c]..rows[c+1]-1 of the half list scattered into f, tq (chunk 0) or into the
-    chunk's private buffers fb[c-1], tb[c-1] (zero: whoever adds a buffer row zeroes it, so that the
-    scatter's second thread does not zero it first). law: the slip ratio, or mu
-    with Yade's conventions (yade). Returns (dissipation, D_nc) (J)."""
+    chunk's private buffers fb[c-1], tb[c-1] (zero on entry: whoever adds a buffer row zeroes it,
+    so the scatter's threads do not). law: the slip ratio, or mu with Yade's conventions (yade).
+    Returns (dissipation, D_nc) (J)."""
     lo, hi = rows[c], rows[c + 1]
     if c == 0:
         fc, tc = f, tq

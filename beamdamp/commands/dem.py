@@ -110,7 +110,7 @@ def register(subparsers) -> None:
                    help="use the engine's parallel kernels on numba's threads (NUMBA_NUM_THREADS; results "
                    "deterministic for a given thread count, equal to the serial step to round-off). Waiting threads "
                    "sleep at each join, which keeps two threads at about serial speed beside other work; on two "
-                   "idle cores they gave 1.8x serial at N = 8000 (medians of seven runs: 1.53-1.89). "
+                   "idle cores they gave 1.8x serial at N = 8000 (medians of nine runs: 1.53-1.89). "
                    "OMP_WAIT_POLICY=ACTIVE (spinning) was no faster there (1.89x), holds a core with an idle "
                    "thread, and spinning waits fell to 0.2-0.4x serial beside other processes in some runs; "
                    "docs/dem-engine.md")

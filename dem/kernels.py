@@ -294,20 +294,29 @@ def sphere_ranges(rows, n):
     return s
 
 
+# an ordinary call (LLVM inlines it), not IR-inlined: _add_chunks calls it in its prange body
+# (numba's reduction analysis and IR-inlined prange bodies, the note above _zero_forces_of)
+@njit(cache=True)
+def _add_buffer_rows(fb, tb, b, lo, hi, f, tq):
+    """f[i] += fb[b, i], tq[i] += tb[b, i] for i in lo..hi-1, each buffer row zeroed once added:
+    the buffers are zero between an addition and the next scatter, which does not zero them."""
+    for i in range(lo, hi):
+        for a in range(3):
+            f[i, a] += fb[b, i, a]
+            tq[i, a] += tb[b, i, a]
+            fb[b, i, a] = 0.0
+            tb[b, i, a] = 0.0
+
+
 @njit(cache=True, fastmath=_FAST, parallel=True)
 def _add_chunks(fb, tb, f, tq, rows):
-    """f[i] += fb[c, i], tq[i] += tb[c, i] over the buffers c in order (deterministic), each
-    buffer row zeroed once added (the buffers are zero between an addition and the next scatter).
-    Chunk c + 1 starts at row rows[c + 1] and touches only spheres i >= rows[c + 1] (pairs j > i),
-    so its buffer is read from there on."""
+    """f[i] += fb[c, i], tq[i] += tb[c, i] over the buffers c in order (deterministic), zeroing
+    them (:func:`_add_buffer_rows`). Chunk c + 1 starts at row rows[c + 1] and touches only spheres
+    i >= rows[c + 1] (pairs j > i), so its buffer is read from there on."""
     for i in prange(f.shape[0]):
         for c in range(fb.shape[0]):
             if i >= rows[c + 1]:
-                for a in range(3):
-                    f[i, a] += fb[c, i, a]
-                    tq[i, a] += tb[c, i, a]
-                    fb[c, i, a] = 0.0
-                    tb[c, i, a] = 0.0
+                _add_buffer_rows(fb, tb, c, i, i + 1, f, tq)
 
 
 @njit(cache=True)
@@ -1042,11 +1051,11 @@ def kick_drift_serial(g, h, dt, damped):
 @njit(cache=True)
 def _sphere_rows(lo, hi, g, walls, par, pairs, rows, sums, out, dt_inc, h, dt, forces, kick, advance):
     """Spheres lo..hi-1 of the parallel step's per-sphere pass: if forces, their chunk buffers
-    added in chunk order and zeroed (buffer b from row rows[b + 1] on, :func:`_add_chunks`), their wall
-    contacts (per-wall sums into sums, zeroed first; one call for the range: a call per sphere
-    passes both records, ~30 arrays, and cost more than the walls) and gravity/damping; if kick,
-    the second half kick; if advance, the next step's first half kick, the drift and the zeroing
-    of f, tq.
+    added in chunk order and zeroed (buffer b from row rows[b + 1] on, :func:`_add_buffer_rows`),
+    their wall contacts (per-wall sums into sums, zeroed first; one call for the range: a call per
+    sphere passes both records, ~30 arrays, and cost more than the walls) and gravity/damping; if
+    kick, the second half kick; if advance, the next step's first half kick, the drift and the
+    zeroing of f, tq.
     Each sphere sees the serial step's operations in the serial step's order. Writes out =
     (second-kick damping work, first-kick damping work (J), largest squared displacement since the
     list build (m^2)). Compiled without fast math, like the serial kicks (same rounding)."""
@@ -1057,12 +1066,7 @@ def _sphere_rows(lo, hi, g, walls, par, pairs, rows, sums, out, dt_inc, h, dt, f
     gravitating = par.gravity[0] != 0.0 or par.gravity[1] != 0.0 or par.gravity[2] != 0.0
     if forces:
         for b in range(fb.shape[0]):
-            for i in range(max(lo, rows[b + 1]), hi):
-                for a in range(3):
-                    f[i, a] += fb[b, i, a]
-                    tq[i, a] += tb[b, i, a]
-                    fb[b, i, a] = 0.0
-                    tb[b, i, a] = 0.0
+            _add_buffer_rows(fb, tb, b, max(lo, rows[b + 1]), hi, f, tq)
         _wall_rows(lo, hi, g, walls, sums, dt_inc, par.yade)
         if _loaded(par):
             for i in range(lo, hi):
